@@ -1,0 +1,704 @@
+//! Expressions: names resolved, units inferred, constants folded (outward).
+
+use super::bounds;
+use super::model::{BinOp, Bounds, Expr, Func};
+use super::names::{ConstState, Global};
+use super::units::{Dim, Unit};
+use super::Checker;
+use crate::diag::{did_you_mean, Code, Diagnostic, FileId, Span};
+use crate::syntax::{self as ast, ExprKind};
+
+/// What an expression may refer to, and what it is called in messages.
+#[derive(Clone)]
+pub(super) struct Scope {
+    pub file: FileId,
+    pub system: Option<usize>,
+    pub states: bool,
+    pub inputs: bool,
+    pub params: bool,
+    pub networks: bool,
+    /// The behavior network's name in mode rules, with its call (net index, lowered args).
+    pub behavior: Option<(String, usize, Vec<Expr>)>,
+    /// Parameters stand for their whole range (sets: the coefficient is an interval).
+    pub param_ranges: bool,
+    /// `a constant`, `a derivative`, `the planner`, `a set`, ...
+    pub what: &'static str,
+    /// Code for names that are not allowed here.
+    pub not_allowed: Code,
+}
+
+impl Scope {
+    pub fn constant(file: FileId, what: &'static str) -> Scope {
+        Scope {
+            file,
+            system: None,
+            states: false,
+            inputs: false,
+            params: false,
+            networks: false,
+            behavior: None,
+            param_ranges: false,
+            what,
+            not_allowed: Code::NonConstant,
+        }
+    }
+}
+
+/// A name found in a system.
+enum SysVar {
+    State(usize),
+    Input(usize),
+    Param(usize),
+}
+
+impl Checker<'_> {
+    /// Lowers a constant expression to its interval and unit.
+    pub(super) fn const_expr(
+        &mut self,
+        file: FileId,
+        e: &ast::Expr,
+        what: &'static str,
+    ) -> Option<(Bounds, Dim)> {
+        let (ir, dim) = self.lower(e, &Scope::constant(file, what))?;
+        match ir.as_const() {
+            Some(b) => Some((b, dim)),
+            None => {
+                self.push(
+                    Diagnostic::error(Code::NonConstant, format!("{what} must be a constant")).at(
+                        file,
+                        e.span,
+                        "depends on something that is not constant",
+                    ),
+                );
+                None
+            }
+        }
+    }
+
+    /// A constant time in seconds (`every 0.5 s`, `horizon 12 s`); a number without unit
+    /// is taken as seconds.
+    pub(super) fn time_value(
+        &mut self,
+        file: FileId,
+        e: &ast::Expr,
+        what: &'static str,
+    ) -> Option<Bounds> {
+        let (b, dim) = self.const_expr(file, e, what)?;
+        if !dim.fits(Dim::Known(Unit::SECOND)) {
+            self.unit_mismatch(file, e.span, dim, Dim::Known(Unit::SECOND), what);
+            return None;
+        }
+        if b.lo <= 0.0 {
+            self.push(
+                Diagnostic::error(Code::BadTime, format!("{what} must be positive"))
+                    .at(file, e.span, "not positive")
+                    .hint("give a positive time, e.g. `0.5 s`"),
+            );
+            return None;
+        }
+        Some(b)
+    }
+
+    /// A constant whole number (`samples 100000`, `degree 3`) within `[min, max]`.
+    pub(super) fn whole_number(
+        &mut self,
+        file: FileId,
+        e: &ast::Expr,
+        what: &'static str,
+        min: u64,
+        max: u64,
+    ) -> Option<u64> {
+        let (b, _) = self.const_expr(file, e, what)?;
+        let v = b.lo;
+        if !(b.is_point() && v.fract() == 0.0 && v >= min as f64 && v <= max as f64) {
+            self.push(
+                Diagnostic::error(
+                    Code::BadOption,
+                    format!("{what} must be a whole number from {min} to {max}"),
+                )
+                .at(file, e.span, "not allowed here"),
+            );
+            return None;
+        }
+        Some(v as u64)
+    }
+
+    pub(super) fn unit_mismatch(
+        &mut self,
+        file: FileId,
+        span: Span,
+        got: Dim,
+        want: Dim,
+        context: &str,
+    ) {
+        let show = |d: Dim| match d {
+            Dim::Known(u) => format!("`{u}`"),
+            Dim::Free => "no unit".to_string(),
+        };
+        self.push(
+            Diagnostic::error(
+                Code::UnitMismatch,
+                format!(
+                    "unit mismatch: {} where {context} needs {}",
+                    show(got),
+                    show(want)
+                ),
+            )
+            .at(file, span, format!("this has unit {}", show(got)))
+            .hint("check the formula, or the units declared on the states, inputs and constants"),
+        );
+    }
+
+    /// Lowers an expression in `scope`. Reports every problem in it; `None` if any.
+    pub(super) fn lower(&mut self, e: &ast::Expr, scope: &Scope) -> Option<(Expr, Dim)> {
+        let file = scope.file;
+        match &e.kind {
+            ExprKind::Num(q) => {
+                if !q.value.is_finite() {
+                    return None;
+                }
+                let dim = q
+                    .unit
+                    .as_ref()
+                    .map_or(Dim::Free, |u| Dim::Known(Unit::from_expr(u)));
+                Some((Expr::constant(bounds::decimal(&q.text, q.value)), dim))
+            }
+            ExprKind::Var(name) => self.lower_name(name, scope),
+            ExprKind::Neg(a) => {
+                let (a, d) = self.lower(a, scope)?;
+                Some((fold(Expr::Neg { arg: Box::new(a) }), d))
+            }
+            ExprKind::Bin(op, a, b) => {
+                let la = self.lower(a, scope);
+                let lb = if *op == ast::BinOp::Pow {
+                    None
+                } else {
+                    self.lower(b, scope)
+                };
+                if *op == ast::BinOp::Pow {
+                    let (base, d) = la?;
+                    let k = self.exponent(b, scope)?;
+                    let dim = match d {
+                        Dim::Known(u) => Dim::Known(u.pow(k)),
+                        Dim::Free => Dim::Free,
+                    };
+                    return self.folded(
+                        Expr::Pow {
+                            base: Box::new(base),
+                            exp: k,
+                        },
+                        dim,
+                        e.span,
+                        file,
+                    );
+                }
+                let ((a_ir, da), (b_ir, db)) = (la?, lb?);
+                let (kind, dim) = match op {
+                    ast::BinOp::Add | ast::BinOp::Sub => {
+                        let dim = match da.join(db) {
+                            Ok(d) => d,
+                            Err((x, y)) => {
+                                self.push(
+                                    Diagnostic::error(
+                                        Code::UnitMismatch,
+                                        format!("unit mismatch: `{x}` {} `{y}`", op.symbol()),
+                                    )
+                                    .at(file, b.span, format!("this has unit `{y}`"))
+                                    .also(file, a.span, format!("this has unit `{x}`"))
+                                    .hint("both sides of `+` and `-` need the same unit"),
+                                );
+                                return None;
+                            }
+                        };
+                        (
+                            if *op == ast::BinOp::Add {
+                                BinOp::Add
+                            } else {
+                                BinOp::Sub
+                            },
+                            dim,
+                        )
+                    }
+                    ast::BinOp::Mul => (BinOp::Mul, da * db),
+                    _ => (BinOp::Div, da / db),
+                };
+                self.folded(
+                    Expr::Bin {
+                        kind,
+                        lhs: Box::new(a_ir),
+                        rhs: Box::new(b_ir),
+                    },
+                    dim,
+                    e.span,
+                    file,
+                )
+            }
+            ExprKind::Call(f, args) => self.lower_call(e, f, args, scope, None),
+            ExprKind::Index(target, index) => {
+                let idx = self.const_expr(file, index, "an output index");
+                match &target.kind {
+                    ExprKind::Call(f, args) if self.is_network(&f.text) => {
+                        let idx = self.output_index(file, index.span, idx?)?;
+                        self.lower_call(target, f, args, scope, Some((idx, index.span)))
+                    }
+                    ExprKind::Var(n) if scope.behavior.as_ref().is_some_and(|b| b.0 == n.text) => {
+                        let idx = self.output_index(file, index.span, idx?)?;
+                        self.behavior_output(n, scope, Some((idx, index.span)))
+                    }
+                    _ => {
+                        self.push(
+                            Diagnostic::error(Code::NetworkOutput, "only a network call can be indexed")
+                                .at(file, e.span, "not a network call")
+                                .hint("`net(x, y)[1]` picks output 1 (counting from 0) of a multi-output network"),
+                        );
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    fn output_index(&mut self, file: FileId, span: Span, b: (Bounds, Dim)) -> Option<usize> {
+        let v = b.0.lo;
+        if b.0.is_point() && v.fract() == 0.0 && (0.0..1e9).contains(&v) {
+            Some(v as usize)
+        } else {
+            self.push(
+                Diagnostic::error(
+                    Code::NetworkOutput,
+                    "an output index is a whole number from 0",
+                )
+                .at(file, span, "not an output index"),
+            );
+            None
+        }
+    }
+
+    fn exponent(&mut self, e: &ast::Expr, scope: &Scope) -> Option<i32> {
+        let (b, _) = self.const_expr(scope.file, e, "an exponent")?;
+        if b.is_point() && b.lo.fract() == 0.0 && b.lo.abs() <= 64.0 {
+            Some(b.lo as i32)
+        } else {
+            self.push(
+                Diagnostic::error(
+                    Code::BadExponent,
+                    "an exponent must be a whole number from -64 to 64",
+                )
+                .at(scope.file, e.span, "not a whole number")
+                .hint("use `sqrt(x)` for a square root"),
+            );
+            None
+        }
+    }
+
+    /// Folds a node whose operands are constants, reporting undefined constants.
+    fn folded(&mut self, e: Expr, dim: Dim, span: Span, file: FileId) -> Option<(Expr, Dim)> {
+        let was_foldable = foldable(&e);
+        let e = fold(e);
+        if was_foldable && e.as_const().is_none() {
+            self.push(
+                Diagnostic::error(Code::ConstUndefined, "this constant expression is undefined or too large")
+                    .at(file, span, "division by an interval that holds 0, a square root of a negative, or an overflow"),
+            );
+            return None;
+        }
+        Some((e, dim))
+    }
+
+    fn is_network(&self, name: &str) -> bool {
+        matches!(self.globals.get(name), Some(Global::Network(_)))
+    }
+
+    fn sys_var(&self, system: Option<usize>, name: &str) -> Option<SysVar> {
+        let sys = self.model.systems.get(system?)?;
+        if let Some(i) = sys.states.iter().position(|v| v.name == name) {
+            return Some(SysVar::State(i));
+        }
+        if let Some(i) = sys.inputs.iter().position(|v| v.var.name == name) {
+            return Some(SysVar::Input(i));
+        }
+        sys.params
+            .iter()
+            .position(|v| v.var.name == name)
+            .map(SysVar::Param)
+    }
+
+    fn var_unit(&self, system: Option<usize>, v: &SysVar) -> Dim {
+        let Some(sys) = system.and_then(|s| self.model.systems.get(s)) else {
+            return Dim::Free;
+        };
+        let unit = match v {
+            SysVar::State(i) => sys.states.get(*i).and_then(|v| v.unit),
+            SysVar::Input(i) => sys.inputs.get(*i).and_then(|v| v.var.unit),
+            SysVar::Param(i) => sys.params.get(*i).and_then(|v| v.var.unit),
+        };
+        unit.map_or(Dim::Free, Dim::Known)
+    }
+
+    fn lower_name(&mut self, name: &ast::Name, scope: &Scope) -> Option<(Expr, Dim)> {
+        let file = scope.file;
+        if let Some(v) = self.sys_var(scope.system, &name.text) {
+            let dim = self.var_unit(scope.system, &v);
+            let (allowed, kind, ir) = match v {
+                SysVar::State(i) => (scope.states, "a state", Expr::State { index: i }),
+                SysVar::Input(i) => (scope.inputs, "an input", Expr::Input { index: i }),
+                SysVar::Param(i) => (scope.params, "a parameter", Expr::Param { index: i }),
+            };
+            if !allowed {
+                let why = match kind {
+                    "an input" if scope.what == "the planner" => {
+                        "the planner assigns inputs; it cannot read them".to_string()
+                    }
+                    _ => format!("{} cannot depend on {kind}", scope.what),
+                };
+                self.push(
+                    Diagnostic::error(
+                        scope.not_allowed,
+                        format!("`{}` is {kind}: {why}", name.text),
+                    )
+                    .at(
+                        file,
+                        name.span,
+                        format!("{kind} used in {}", scope.what),
+                    ),
+                );
+                return None;
+            }
+            if let SysVar::Param(i) = v {
+                if scope.param_ranges {
+                    let range = self.model.systems.get(scope.system?)?.params.get(i)?.range;
+                    return Some((Expr::constant(range), dim));
+                }
+            }
+            return Some((ir, dim));
+        }
+        if let Some((_, _, _)) = scope.behavior.as_ref().filter(|b| b.0 == name.text) {
+            return self.behavior_output(name, scope, None);
+        }
+        match self.globals.get(&name.text).copied() {
+            Some(Global::Const { .. }) => {
+                if let Some(ConstState::InProgress) = self.consts.get(&name.text) {
+                    self.const_cycle(file, name.span, &name.text);
+                    return None;
+                }
+                let (b, dim) = self.const_value(&name.text)?;
+                Some((Expr::constant(b), dim))
+            }
+            Some(Global::Network(_)) => {
+                self.push(
+                    Diagnostic::error(
+                        Code::WrongKind,
+                        format!("network `{}` must be called with its inputs", name.text),
+                    )
+                    .at(file, name.span, "a network, not a value")
+                    .hint(format!("write `{}(x1, x2, ...)`", name.text)),
+                );
+                None
+            }
+            Some(g) => {
+                self.push(
+                    Diagnostic::error(
+                        Code::WrongKind,
+                        format!("`{}` is {}, not a value", name.text, g.kind()),
+                    )
+                    .at(file, name.span, "not a value"),
+                );
+                None
+            }
+            None => {
+                let mut candidates: Vec<String> = Vec::new();
+                if let Some(sys) = scope.system.and_then(|s| self.model.systems.get(s)) {
+                    candidates.extend(sys.states.iter().map(|v| v.name.clone()));
+                    candidates.extend(sys.inputs.iter().map(|v| v.var.name.clone()));
+                    candidates.extend(sys.params.iter().map(|v| v.var.name.clone()));
+                }
+                candidates.extend(self.global_names(|g| matches!(g, Global::Const { .. })));
+                if let Some(b) = &scope.behavior {
+                    candidates.push(b.0.clone());
+                }
+                let refs: Vec<&str> = candidates.iter().map(String::as_str).collect();
+                self.unknown(file, name.span, &name.text, "name", &refs);
+                None
+            }
+        }
+    }
+
+    fn behavior_output(
+        &mut self,
+        name: &ast::Name,
+        scope: &Scope,
+        index: Option<(usize, Span)>,
+    ) -> Option<(Expr, Dim)> {
+        let (_, net, args) = scope.behavior.clone()?;
+        let output = self.pick_output(scope.file, name, net, index)?;
+        Some((Expr::Net { net, args, output }, Dim::Free))
+    }
+
+    /// The output a call reads: the index given, or the only one.
+    fn pick_output(
+        &mut self,
+        file: FileId,
+        name: &ast::Name,
+        net: usize,
+        index: Option<(usize, Span)>,
+    ) -> Option<usize> {
+        let outputs = self.model.networks.get(net).filter(|n| n.ok)?.outputs;
+        match index {
+            Some((i, span)) if i >= outputs => {
+                self.push(
+                    Diagnostic::error(
+                        Code::NetworkOutput,
+                        format!(
+                            "network `{}` has {outputs} output(s); index {i} is out of range",
+                            name.text
+                        ),
+                    )
+                    .at(
+                        file,
+                        span,
+                        format!("valid indices are 0 to {}", outputs.saturating_sub(1)),
+                    ),
+                );
+                None
+            }
+            Some((i, _)) => Some(i),
+            None if outputs == 1 => Some(0),
+            None => {
+                self.push(
+                    Diagnostic::error(
+                        Code::NetworkOutput,
+                        format!("network `{}` has {outputs} outputs; pick one", name.text),
+                    )
+                    .at(file, name.span, "which output?")
+                    .hint(format!(
+                        "write `{}(...)[i]` with i from 0 to {}",
+                        name.text,
+                        outputs - 1
+                    )),
+                );
+                None
+            }
+        }
+    }
+
+    fn lower_call(
+        &mut self,
+        e: &ast::Expr,
+        f: &ast::Name,
+        args: &[ast::Expr],
+        scope: &Scope,
+        index: Option<(usize, Span)>,
+    ) -> Option<(Expr, Dim)> {
+        let file = scope.file;
+        if let Some(func) = Func::from_name(&f.text) {
+            return self.lower_builtin(e, f, func, args, scope);
+        }
+        match self.globals.get(&f.text).copied() {
+            Some(Global::Network(net)) => {
+                let lowered: Vec<Option<(Expr, Dim)>> =
+                    args.iter().map(|a| self.lower(a, scope)).collect();
+                if !scope.networks {
+                    self.push(
+                        Diagnostic::error(
+                            scope.not_allowed,
+                            format!("{} cannot call a network", scope.what),
+                        )
+                        .at(file, e.span, "network call")
+                        .hint(
+                            "networks are called in planners; plants and sets use states directly",
+                        ),
+                    );
+                    return None;
+                }
+                let info = self.model.networks.get(net).filter(|n| n.ok)?;
+                let (inputs, decl) = (info.inputs, info.origin);
+                if args.len() != inputs {
+                    self.push(
+                        Diagnostic::error(
+                            Code::NetworkArity,
+                            format!(
+                                "network `{}` takes {inputs} input(s) but is given {}",
+                                f.text,
+                                args.len()
+                            ),
+                        )
+                        .at(file, e.span, format!("{} argument(s)", args.len()))
+                        .also(
+                            decl.file,
+                            decl.span,
+                            format!("its file declares {inputs} input(s)"),
+                        ),
+                    );
+                    return None;
+                }
+                let output = self.pick_output(file, f, net, index)?;
+                let args: Option<Vec<Expr>> = lowered.into_iter().map(|a| a.map(|x| x.0)).collect();
+                Some((
+                    Expr::Net {
+                        net,
+                        args: args?,
+                        output,
+                    },
+                    Dim::Free,
+                ))
+            }
+            Some(g) => {
+                self.push(
+                    Diagnostic::error(
+                        Code::WrongKind,
+                        format!("`{}` is {}, not a function", f.text, g.kind()),
+                    )
+                    .at(file, f.span, "cannot be called"),
+                );
+                None
+            }
+            None => {
+                let nets = self.global_names(|g| matches!(g, Global::Network(_)));
+                let mut candidates: Vec<&str> = Func::NAMES.to_vec();
+                candidates.extend(nets.iter().map(String::as_str));
+                let mut d = Diagnostic::error(
+                    Code::UnknownFunction,
+                    format!("unknown function or network `{}`", f.text),
+                )
+                .at(
+                    file,
+                    f.span,
+                    "not a built-in function or a declared network",
+                );
+                if let Some(s) = did_you_mean(&f.text, candidates.iter().copied()) {
+                    d = d.hint(format!("did you mean `{s}`?"));
+                } else {
+                    d = d.hint(format!("built-in functions: {}", Func::NAMES.join(", ")));
+                }
+                self.push(d);
+                None
+            }
+        }
+    }
+
+    fn lower_builtin(
+        &mut self,
+        e: &ast::Expr,
+        f: &ast::Name,
+        func: Func,
+        args: &[ast::Expr],
+        scope: &Scope,
+    ) -> Option<(Expr, Dim)> {
+        let file = scope.file;
+        let (min, max) = func.arity();
+        let lowered: Vec<Option<(Expr, Dim)>> = args.iter().map(|a| self.lower(a, scope)).collect();
+        if args.len() < min || args.len() > max {
+            let want = if min == max {
+                format!("{min}")
+            } else {
+                format!("at least {min}")
+            };
+            self.push(
+                Diagnostic::error(
+                    Code::WrongArgCount,
+                    format!("`{}` takes {want} argument(s), not {}", f.text, args.len()),
+                )
+                .at(file, e.span, "wrong number of arguments"),
+            );
+            return None;
+        }
+        let lowered: Vec<(Expr, Dim)> = lowered.into_iter().collect::<Option<_>>()?;
+        let dims: Vec<Dim> = lowered.iter().map(|l| l.1).collect();
+        let dim = match func {
+            Func::Abs | Func::Min | Func::Max | Func::Clamp => {
+                let mut d = Dim::Free;
+                for (i, x) in dims.iter().enumerate() {
+                    match d.join(*x) {
+                        Ok(j) => d = j,
+                        Err(_) => {
+                            self.unit_mismatch(file, args[i].span, *x, d, &format!("`{}`", f.text));
+                            return None;
+                        }
+                    }
+                }
+                d
+            }
+            Func::Sin | Func::Cos => match dims[0] {
+                Dim::Known(u) if !u.is_angle_or_none() => {
+                    self.unit_mismatch(
+                        file,
+                        args[0].span,
+                        dims[0],
+                        Dim::Known(Unit::NONE),
+                        &format!("`{}`", f.text),
+                    );
+                    return None;
+                }
+                _ => Dim::Known(Unit::NONE),
+            },
+            Func::Exp | Func::Tanh => match dims[0] {
+                Dim::Known(u) if u != Unit::NONE => {
+                    self.unit_mismatch(
+                        file,
+                        args[0].span,
+                        dims[0],
+                        Dim::Known(Unit::NONE),
+                        &format!("`{}`", f.text),
+                    );
+                    return None;
+                }
+                _ => Dim::Known(Unit::NONE),
+            },
+            Func::Sqrt => match dims[0] {
+                Dim::Known(u) => match u.sqrt() {
+                    Some(r) => Dim::Known(r),
+                    None => {
+                        self.push(
+                            Diagnostic::error(
+                                Code::UnitMismatch,
+                                format!("`sqrt` of a value in `{u}` has no unit"),
+                            )
+                            .at(
+                                file,
+                                args[0].span,
+                                "unit exponents must be even",
+                            ),
+                        );
+                        return None;
+                    }
+                },
+                Dim::Free => Dim::Free,
+            },
+        };
+        let args = lowered.into_iter().map(|l| l.0).collect();
+        self.folded(Expr::Call { func, args }, dim, e.span, file)
+    }
+}
+
+/// Whether every operand of the node is a constant.
+fn foldable(e: &Expr) -> bool {
+    match e {
+        Expr::Neg { arg } => arg.as_const().is_some(),
+        Expr::Bin { lhs, rhs, .. } => lhs.as_const().is_some() && rhs.as_const().is_some(),
+        Expr::Pow { base, .. } => base.as_const().is_some(),
+        Expr::Call { args, .. } => args.iter().all(|a| a.as_const().is_some()),
+        _ => false,
+    }
+}
+
+/// Replaces a node of constant operands by its enclosing interval; leaves it when the
+/// value is undefined (the caller reports that).
+fn fold(e: Expr) -> Expr {
+    if !foldable(&e) {
+        return e;
+    }
+    let value = match &e {
+        Expr::Neg { arg } => arg.as_const().map(bounds::neg),
+        Expr::Bin { kind, lhs, rhs } => match (lhs.as_const(), rhs.as_const()) {
+            (Some(a), Some(b)) => bounds::bin(*kind, a, b),
+            _ => None,
+        },
+        Expr::Pow { base, exp } => base.as_const().and_then(|b| bounds::powi(b, *exp)),
+        Expr::Call { func, args } => {
+            let vals: Option<Vec<Bounds>> = args.iter().map(Expr::as_const).collect();
+            vals.and_then(|v| bounds::call(*func, &v))
+        }
+        _ => None,
+    };
+    value.map_or(e, Expr::constant)
+}

@@ -1,0 +1,208 @@
+//! The checker: syntax trees -> a checked [`Model`], with every error of every file.
+//!
+//! Invariant: pure. All file access goes through [`Files`], so tests and the editor pass
+//! in-memory files. Every item is checked even when others fail; one run reports every
+//! error, and the model holds what could be understood (partial results).
+
+mod bounds;
+mod expr;
+pub mod files;
+mod load;
+pub mod model;
+mod names;
+pub mod netfile;
+mod network;
+mod planner;
+mod scenario;
+mod sets;
+mod system;
+pub mod units;
+mod verify;
+
+pub use files::{DiskFiles, Files, MemFiles};
+pub use model::Model;
+
+use crate::diag::{Diagnostic, FileId, SourceMap, Span};
+use crate::syntax::Item;
+use load::{Loaded, Loader};
+use model::Origin;
+use names::Global;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Settings of a check run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The folder `import std.NAME` reads `NAME.hnn` from.
+    pub stdlib: PathBuf,
+}
+
+impl Options {
+    /// `HNN_STDLIB` when set, else the `stdlib/` folder of hnnc's source tree.
+    pub fn from_env() -> Options {
+        let stdlib = std::env::var_os("HNN_STDLIB")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("stdlib"));
+        Options { stdlib }
+    }
+}
+
+/// The result of a check: the sources read, the model, and every diagnostic.
+pub struct Checked {
+    pub sources: SourceMap,
+    pub model: Model,
+    pub diagnostics: Vec<Diagnostic>,
+    /// The root file, when it could be read.
+    pub root: Option<FileId>,
+}
+
+impl Checked {
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Checks the spec at `path` and everything it imports.
+pub fn check_file(path: &Path, files: &dyn Files, options: &Options) -> Checked {
+    let mut loader = Loader::new(files, options.stdlib.clone());
+    let root = loader.load_root(path);
+    let mut diagnostics = std::mem::take(&mut loader.diagnostics);
+    for l in &mut loader.loaded {
+        diagnostics.append(&mut l.module.diagnostics);
+    }
+    let mut checker = Checker {
+        files,
+        sources: &loader.sources,
+        loaded: &loader.loaded,
+        diags: diagnostics,
+        globals: HashMap::new(),
+        model: Model::default(),
+        consts: HashMap::new(),
+        net_files: HashMap::new(),
+    };
+    checker.run();
+    let mut diagnostics = checker.diags;
+    let model = checker.model;
+    diagnostics.sort_by(|a, b| {
+        let key = |d: &Diagnostic| d.primary.as_ref().map(|l| (l.file, l.span.start));
+        key(a).cmp(&key(b))
+    });
+    diagnostics.dedup();
+    Checked {
+        sources: loader.sources,
+        model,
+        diagnostics,
+        root,
+    }
+}
+
+/// State of one check run.
+pub(crate) struct Checker<'a> {
+    files: &'a dyn Files,
+    sources: &'a SourceMap,
+    loaded: &'a [Loaded],
+    diags: Vec<Diagnostic>,
+    globals: HashMap<String, Global>,
+    model: Model,
+    /// Constants by name: their value once folded.
+    consts: HashMap<String, names::ConstState>,
+    /// Network files already read, by resolved path.
+    net_files: HashMap<PathBuf, network::NetRead>,
+}
+
+/// One item with the file it came from.
+pub(crate) struct At<'m, T> {
+    pub file: FileId,
+    pub loaded: &'m Loaded,
+    pub item: &'m T,
+}
+
+impl<T> Clone for At<'_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for At<'_, T> {}
+
+impl<'m, T> At<'m, T> {
+    fn origin(&self, span: Span) -> Origin {
+        Origin {
+            file: self.file,
+            span,
+        }
+    }
+}
+
+impl<'a> Checker<'a> {
+    fn push(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    /// Errors so far: an item is sound for planning when checking it added none.
+    fn error_count(&self) -> usize {
+        self.diags.iter().filter(|d| d.is_error()).count()
+    }
+
+    fn doc(&self, loaded: &Loaded, span: Span) -> Option<String> {
+        loaded.module.doc_for(self.sources.text(loaded.file), span)
+    }
+
+    fn run(&mut self) {
+        let decls = self.declare_globals();
+        for name in &decls.consts {
+            self.const_value(name);
+        }
+        for &(m, i) in &decls.systems {
+            if let Some(Item::System(s)) = self.item(m, i) {
+                self.check_system(self.at(m, s));
+            }
+        }
+        for &(m, i) in &decls.networks {
+            if let Some(Item::Network(n)) = self.item(m, i) {
+                self.check_network(self.at(m, n));
+            }
+        }
+        for &(m, i) in &decls.planners {
+            if let Some(Item::Planner(p)) = self.item(m, i) {
+                self.check_planner(self.at(m, p));
+            }
+        }
+        for &(m, i) in &decls.scenarios {
+            if let Some(Item::Scenario(s)) = self.item(m, i) {
+                self.check_scenario(self.at(m, s));
+            }
+        }
+        let loaded = self.loaded;
+        for l in loaded {
+            for item in &l.module.items {
+                match item {
+                    Item::Verify(v) => self.check_verify(At {
+                        file: l.file,
+                        loaded: l,
+                        item: v,
+                    }),
+                    Item::Train(t) => self.check_train(At {
+                        file: l.file,
+                        loaded: l,
+                        item: t,
+                    }),
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    fn item(&self, module: usize, index: usize) -> Option<&'a Item> {
+        self.loaded.get(module)?.module.items.get(index)
+    }
+
+    fn at<T>(&self, module: usize, item: &'a T) -> At<'a, T> {
+        let loaded = &self.loaded[module.min(self.loaded.len().saturating_sub(1))];
+        At {
+            file: loaded.file,
+            loaded,
+            item,
+        }
+    }
+}

@@ -1,0 +1,533 @@
+//! The checked model: what a spec means, with every name resolved to an index.
+//!
+//! These types are also the building blocks of the reachability plan (`crate::plan`),
+//! so they serialise. Every constant is an interval `[lo, hi]` that holds the exact value
+//! the source wrote (a decimal like `0.1` has no exact binary value).
+
+use super::netfile::{Activation, NetFormat};
+use crate::diag::{FileId, Span};
+use serde::{Deserialize, Serialize};
+
+/// A closed interval of reals, `lo <= hi`, both finite. Serialised as `[lo, hi]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "[f64; 2]", into = "[f64; 2]")]
+pub struct Bounds {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl From<[f64; 2]> for Bounds {
+    fn from([lo, hi]: [f64; 2]) -> Bounds {
+        Bounds { lo, hi }
+    }
+}
+
+impl From<Bounds> for [f64; 2] {
+    fn from(b: Bounds) -> [f64; 2] {
+        [b.lo, b.hi]
+    }
+}
+
+impl Bounds {
+    pub fn point(v: f64) -> Bounds {
+        Bounds { lo: v, hi: v }
+    }
+
+    pub fn is_point(&self) -> bool {
+        self.lo == self.hi
+    }
+}
+
+/// Built-in functions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Func {
+    Abs,
+    Min,
+    Max,
+    Clamp,
+    Sin,
+    Cos,
+    Exp,
+    Tanh,
+    Sqrt,
+}
+
+impl Func {
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "abs" => Func::Abs,
+            "min" => Func::Min,
+            "max" => Func::Max,
+            "clamp" => Func::Clamp,
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "exp" => Func::Exp,
+            "tanh" => Func::Tanh,
+            "sqrt" => Func::Sqrt,
+            _ => return None,
+        })
+    }
+
+    /// Names of every built-in function, for suggestions.
+    pub const NAMES: &'static [&'static str] = &[
+        "abs", "min", "max", "clamp", "sin", "cos", "exp", "tanh", "sqrt",
+    ];
+
+    /// Accepted argument counts: `(min, max)`.
+    pub fn arity(self) -> (usize, usize) {
+        match self {
+            Func::Min | Func::Max => (2, usize::MAX),
+            Func::Clamp => (3, 3),
+            _ => (1, 1),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+}
+
+/// An expression tree over states, inputs and parameters (by index into the system),
+/// constants and network outputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "lowercase")]
+pub enum Expr {
+    /// A constant: the exact value lies in `[lo, hi]`.
+    Const {
+        lo: f64,
+        hi: f64,
+    },
+    State {
+        index: usize,
+    },
+    Input {
+        index: usize,
+    },
+    Param {
+        index: usize,
+    },
+    Neg {
+        arg: Box<Expr>,
+    },
+    Bin {
+        kind: BinOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    /// `base ^ exp` for a whole-number exponent.
+    Pow {
+        base: Box<Expr>,
+        exp: i32,
+    },
+    Call {
+        func: Func,
+        args: Vec<Expr>,
+    },
+    /// Output `output` of network `net` (index into the plan's networks), after the
+    /// file format's output transform.
+    Net {
+        net: usize,
+        args: Vec<Expr>,
+        output: usize,
+    },
+}
+
+impl Expr {
+    pub fn constant(b: Bounds) -> Expr {
+        Expr::Const { lo: b.lo, hi: b.hi }
+    }
+
+    /// The interval of a constant expression node, if it is one.
+    pub fn as_const(&self) -> Option<Bounds> {
+        match self {
+            Expr::Const { lo, hi } => Some(Bounds { lo: *lo, hi: *hi }),
+            _ => None,
+        }
+    }
+
+    /// Calls `f` on the index of every network call in the tree (to read or renumber).
+    pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
+        match self {
+            Expr::Net { net, args, .. } => {
+                f(net);
+                args.iter_mut().for_each(|a| a.visit_nets(f));
+            }
+            Expr::Neg { arg } => arg.visit_nets(f),
+            Expr::Bin { lhs, rhs, .. } => {
+                lhs.visit_nets(f);
+                rhs.visit_nets(f);
+            }
+            Expr::Pow { base, .. } => base.visit_nets(f),
+            Expr::Call { args, .. } => args.iter_mut().for_each(|a| a.visit_nets(f)),
+            Expr::Const { .. } | Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } => {}
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Cmp {
+    Le,
+    Lt,
+    Ge,
+    Gt,
+    Eq,
+}
+
+/// A mode condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "lowercase")]
+pub enum Cond {
+    Cmp { lhs: Expr, cmp: Cmp, rhs: Expr },
+    And { args: Vec<Cond> },
+    Or { args: Vec<Cond> },
+    Not { arg: Box<Cond> },
+}
+
+impl Cond {
+    /// Calls `f` on the index of every network call in the condition.
+    pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
+        match self {
+            Cond::Cmp { lhs, rhs, .. } => {
+                lhs.visit_nets(f);
+                rhs.visit_nets(f);
+            }
+            Cond::And { args } | Cond::Or { args } => args.iter_mut().for_each(|a| a.visit_nets(f)),
+            Cond::Not { arg } => arg.visit_nets(f),
+        }
+    }
+}
+
+/// `sum_i coeffs[i] * x_i <= bound` (`<` when `strict`) over the states, where each true
+/// coefficient and the true bound lie in the given intervals (decimals are not exact in
+/// binary). The engine takes the outer set for unsafe and initial sets and the inner set
+/// for goals and reach targets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinearConstraint {
+    pub coeffs: Vec<Bounds>,
+    pub bound: Bounds,
+    pub strict: bool,
+}
+
+/// A conjunction of linear constraints with its name and where it was written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinearSet {
+    pub name: String,
+    pub constraints: Vec<LinearConstraint>,
+    #[serde(skip)]
+    pub origin: Origin,
+}
+
+/// Where a model element was written (for reporting back); not serialised with it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Origin {
+    pub file: FileId,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    pub name: String,
+    pub unit: Option<super::units::Unit>,
+    pub doc: Option<String>,
+    pub origin: Origin,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputVar {
+    pub var: Var,
+    /// Saturation bounds; `None` means unbounded.
+    pub bounds: Option<Bounds>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamVar {
+    pub var: Var,
+    pub range: Bounds,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct System {
+    pub name: String,
+    pub doc: Option<String>,
+    pub states: Vec<Var>,
+    pub inputs: Vec<InputVar>,
+    pub params: Vec<ParamVar>,
+    /// `flow[i]` is `der states[i]` (present for every state once checked).
+    pub flow: Vec<Option<Expr>>,
+    pub origin: Origin,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Network {
+    pub name: String,
+    pub doc: Option<String>,
+    /// The path as resolved against the spec's folder.
+    pub path: String,
+    pub sha256: String,
+    pub format: NetFormat,
+    pub inputs: usize,
+    pub outputs: usize,
+    /// One activation per layer, the output layer last.
+    pub activations: Vec<Activation>,
+    pub origin: Origin,
+    /// False when the file could not be read: calls to it are not checked further.
+    pub ok: bool,
+}
+
+/// When the behavior network is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Trigger {
+    /// Only at the first control step.
+    Once,
+    /// Every `steps` control steps, starting at the first.
+    Every { steps: usize },
+    /// At the first step and at every step where a scenario update happens.
+    OnUpdate,
+}
+
+/// `input = value`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Assignment {
+    pub input: usize,
+    pub value: Expr,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeDef {
+    pub name: String,
+    pub assign: Vec<Assignment>,
+}
+
+/// How the behavior layer picks a mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Selection {
+    /// Rules in order; the first whose condition holds names the mode (index into `modes`);
+    /// `condition: None` is `otherwise`.
+    Rules { rules: Vec<RuleDef> },
+    /// The network output with the largest value names the mode: output i -> `modes[i]`.
+    Argmax,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RuleDef {
+    pub mode: usize,
+    pub condition: Option<Cond>,
+}
+
+/// What the behavior layer reads: a network over input expressions, or an expert rule
+/// whose conditions read the states directly (its arguments are the features it names).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum BehaviorSource {
+    Network { net: usize, args: Vec<Expr> },
+    Rule { features: Vec<Expr> },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Control {
+    Single {
+        assign: Vec<Assignment>,
+    },
+    Hierarchical {
+        behavior: BehaviorSource,
+        selection: Selection,
+        modes: Vec<ModeDef>,
+    },
+}
+
+impl Control {
+    /// Calls `f` on the index of every network the control law calls (behavior included).
+    pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
+        match self {
+            Control::Single { assign } => assign.iter_mut().for_each(|a| a.value.visit_nets(f)),
+            Control::Hierarchical {
+                behavior,
+                selection,
+                modes,
+            } => {
+                match behavior {
+                    BehaviorSource::Network { net, args } => {
+                        f(net);
+                        args.iter_mut().for_each(|a| a.visit_nets(f));
+                    }
+                    BehaviorSource::Rule { features } => {
+                        features.iter_mut().for_each(|a| a.visit_nets(f))
+                    }
+                }
+                if let Selection::Rules { rules } = selection {
+                    rules
+                        .iter_mut()
+                        .filter_map(|r| r.condition.as_mut())
+                        .for_each(|c| c.visit_nets(f));
+                }
+                modes
+                    .iter_mut()
+                    .flat_map(|m| m.assign.iter_mut())
+                    .for_each(|a| a.value.visit_nets(f));
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Planner {
+    pub name: String,
+    pub doc: Option<String>,
+    pub system: usize,
+    /// Control period in seconds (exact value inside).
+    pub period: Bounds,
+    /// The trigger as written (`None`: every control step); resolved to steps per verify block.
+    pub trigger: Option<TriggerSyntax>,
+    pub control: Control,
+    pub origin: Origin,
+    /// False when the planner had errors: verify blocks using it are not checked further.
+    pub ok: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Update {
+    /// Time of the update as written (in the clock's own time).
+    pub time: Bounds,
+    pub clock: usize,
+    pub assign: Vec<(usize, Expr)>,
+    pub origin: Origin,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reach {
+    pub set: LinearSet,
+    /// Seconds after the initial time.
+    pub time: Bounds,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    pub name: String,
+    pub doc: Option<String>,
+    pub state: usize,
+    pub range: Bounds,
+    pub avoid: LinearSet,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub doc: Option<String>,
+    pub system: usize,
+    /// One interval per state.
+    pub initial: Vec<Bounds>,
+    pub updates: Vec<Update>,
+    pub unsafe_sets: Vec<LinearSet>,
+    pub goals: Vec<LinearSet>,
+    pub reach: Vec<Reach>,
+    /// Seconds after the initial time.
+    pub horizon: Bounds,
+    pub windows: Vec<Window>,
+    pub origin: Origin,
+    /// False when the scenario had errors: verify blocks using it are not checked further.
+    pub ok: bool,
+}
+
+/// What the user expects of a verify block.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Expectation {
+    Safe,
+    Unsafe,
+    Unknown,
+    NoWindow {
+        window: usize,
+    },
+    /// Some safe window of `window` contains `[lo, hi]`.
+    Window {
+        window: usize,
+        lo: f64,
+        hi: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Method {
+    Interval,
+    Bernstein { degree: u32 },
+    Taylor { order: u32 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Partition {
+    Auto,
+    /// Initial cell width in normalised coordinates (the initial box is [0, 1] per axis).
+    Fixed {
+        width: f64,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verify {
+    pub planner: usize,
+    pub scenario: usize,
+    pub expect: Option<Expectation>,
+    /// `None`: the engine's default for the network sizes.
+    pub method: Option<Method>,
+    pub partition: Partition,
+    pub samples: Option<u64>,
+    pub time_limit_s: Option<f64>,
+    /// Control steps in the horizon, and per update and reach obligation.
+    pub horizon_steps: usize,
+    pub update_steps: Vec<usize>,
+    pub reach_steps: Vec<usize>,
+    /// The behavior trigger in force (planner's, or the block's override); `None` for a
+    /// single planner.
+    pub trigger: Option<Trigger>,
+    /// The control period in force, in seconds.
+    pub period: Bounds,
+    /// True for verify blocks of the root file (imported files' blocks are checked only).
+    pub root: bool,
+    pub origin: Origin,
+}
+
+/// A trigger as written, before it is resolved against a control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TriggerSyntax {
+    Once,
+    EverySeconds(Bounds),
+    OnUpdate,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Train {
+    pub target: usize,
+    pub expert: usize,
+    pub scenario: usize,
+    pub hidden: Vec<usize>,
+    pub hidden_activation: Activation,
+    pub output_activation: Activation,
+    pub samples: u64,
+    pub seed: u64,
+    pub epochs: Option<u64>,
+    pub root: bool,
+    pub origin: Origin,
+}
+
+/// Everything the checker understood, even when some items had errors.
+#[derive(Debug, Clone, Default)]
+pub struct Model {
+    pub systems: Vec<System>,
+    pub networks: Vec<Network>,
+    pub planners: Vec<Planner>,
+    pub scenarios: Vec<Scenario>,
+    pub verifies: Vec<Verify>,
+    pub trains: Vec<Train>,
+}

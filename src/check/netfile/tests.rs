@@ -1,0 +1,547 @@
+//! Tests on the peer networks (read in place from `../shared/peers`, skipped when absent),
+//! independent output checks, malformed inputs and a deterministic no-panic fuzz loop.
+
+use super::{format_from_path, read_network, Activation, NetFile, NetFormat, ReachnnActivation};
+use std::path::PathBuf;
+
+use Activation::{Linear as L, Relu as R, Sigmoid as S, Tanh as T};
+
+/// The peer folder, or `None` (after saying so) when it is absent.
+fn peers() -> Option<PathBuf> {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/peers"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("skipped: peer networks not found at {}", dir.display());
+        None
+    }
+}
+
+fn load(dir: &std::path::Path, rel: &str, format: NetFormat) -> NetFile {
+    let bytes = std::fs::read(dir.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+    read_network(&bytes, format, None).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+fn hidden(net: &NetFile) -> Vec<usize> {
+    let n = net.layers.len();
+    net.layers[..n - 1].iter().map(|l| l.bias.len()).collect()
+}
+
+fn acts(net: &NetFile) -> Vec<Activation> {
+    net.layers.iter().map(|l| l.activation).collect()
+}
+
+/// Deterministic test points in [-1, 1]^n.
+fn points(n: usize, count: usize) -> Vec<Vec<f64>> {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    (0..count)
+        .map(|_| (0..n).map(|_| rng.unit() * 2.0 - 1.0).collect())
+        .collect()
+}
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// (file suffix, activations, output offset, output scale)
+type Variant = (&'static str, [Activation; 4], f64, f64);
+/// (file, inputs, hidden sizes, activations, outputs)
+type Arch = (String, usize, Vec<usize>, Vec<Activation>, usize);
+
+#[test]
+fn reachnn_benchmarks_match_the_table() {
+    let Some(dir) = peers() else { return };
+    // (benchmark, inputs, hidden, [(suffix, activations, offset, scale)])
+    let h2 = vec![20, 20];
+    let b12 = [
+        ("relu", [R, R, R, R], 4.0, 1.0),
+        ("sigmoid", [S, S, S, S], 0.5, 8.0),
+        ("tanh", [T, T, T, T], 0.0, 4.0),
+        ("relu_tanh", [R, R, R, T], 0.0, 4.0),
+    ];
+    let table: Vec<(u32, usize, Vec<usize>, [Variant; 4])> = vec![
+        (1, 2, h2.clone(), b12),
+        (2, 2, h2.clone(), b12),
+        (
+            3,
+            2,
+            h2.clone(),
+            [
+                ("relu", [R, R, R, R], 2.0, 1.0),
+                ("sigmoid", [S, S, S, S], 0.5, 4.0),
+                ("tanh", [T, T, T, T], 0.0, 2.0),
+                ("relu_sigmoid", [R, R, R, S], 0.5, 4.0),
+            ],
+        ),
+        (
+            4,
+            3,
+            h2,
+            [
+                ("relu", [R, R, R, R], 10.0, 1.0),
+                ("sigmoid", [S, S, S, S], 0.5, 20.0),
+                ("tanh", [T, T, T, T], 0.0, 10.0),
+                ("relu_tanh", [R, R, R, T], 0.0, 10.0),
+            ],
+        ),
+        (
+            5,
+            3,
+            vec![100, 100, 100],
+            [
+                ("relu", [R, R, R, R], 100.0, 0.1),
+                ("sigmoid", [S, S, S, S], 0.5, 22.0),
+                ("tanh", [T, T, T, T], 0.0, 11.0),
+                ("relu_tanh", [R, R, R, T], 0.0, 11.0),
+            ],
+        ),
+        (
+            6,
+            4,
+            vec![20, 20, 20],
+            [
+                ("relu", [R, R, R, R], 10.0, 1.0),
+                ("sigmoid", [S, S, S, S], 0.5, 22.0),
+                ("tanh", [T, T, T, T], 0.0, 11.0),
+                ("relu_tanh", [R, R, R, T], 0.0, 11.0),
+            ],
+        ),
+    ];
+    let mut count = 0;
+    for (b, n_in, hid, variants) in table {
+        for (suffix, act4, offset, scale) in variants {
+            let rel = format!("reachnn_benchmarks/nn_{b}_{suffix}");
+            let net = load(&dir, &rel, format_from_path(&rel));
+            assert_eq!(net.format, NetFormat::Polar);
+            assert_eq!(net.inputs, n_in, "{rel}");
+            assert_eq!(hidden(&net), hid, "{rel}");
+            assert_eq!(net.outputs(), 1, "{rel}");
+            // The table gives one activation for every hidden layer and one for the output.
+            let mut want = vec![act4[0]; hid.len()];
+            want.push(act4[3]);
+            assert_eq!(acts(&net), want, "{rel}");
+            assert_eq!(
+                (net.output_offset[0], net.output_scale[0]),
+                (offset, scale),
+                "{rel}"
+            );
+            count += 1;
+        }
+    }
+    assert_eq!(count, 24);
+}
+
+#[test]
+fn arch_comp_polar_and_mountain_car_match_the_table() {
+    let Some(dir) = peers() else { return };
+    let r5 = [R, R, R, R, R, L];
+    let mut table: Vec<Arch> = vec![
+        (
+            "ACC/ACC_controller_relu.polar".into(),
+            5,
+            vec![20; 5],
+            r5.to_vec(),
+            1,
+        ),
+        (
+            "ACC/ACC_controller_tanh.polar".into(),
+            5,
+            vec![20; 3],
+            vec![T, T, T, L],
+            1,
+        ),
+        (
+            "InvertedPendulum/InvertedPendulum_controller.polar".into(),
+            2,
+            vec![25, 25],
+            vec![R, R, L],
+            1,
+        ),
+        (
+            "TORA/TORA_ReLU_controller.polar".into(),
+            4,
+            vec![100; 3],
+            vec![R; 4],
+            1,
+        ),
+        (
+            "TORA/TORA_ReLUtanh_controller.polar".into(),
+            4,
+            vec![20; 3],
+            vec![R, R, R, T],
+            1,
+        ),
+        (
+            "TORA/TORA_sigmoid_controller.polar".into(),
+            4,
+            vec![20; 3],
+            vec![S; 4],
+            1,
+        ),
+        (
+            "Unicycle/Unicycle_controller.polar".into(),
+            4,
+            vec![500],
+            vec![R, R],
+            2,
+        ),
+        (
+            "AttitudeControl/AttitudeControl_controller.polar".into(),
+            6,
+            vec![64; 3],
+            vec![S, S, S, L],
+            3,
+        ),
+        (
+            "Quadrotor/Quadrotor_controller.polar".into(),
+            12,
+            vec![64; 3],
+            vec![S, S, S, L],
+            3,
+        ),
+        (
+            "Airplane/Airplane_controller.polar".into(),
+            12,
+            vec![100, 100, 20],
+            vec![R, R, R, L],
+            6,
+        ),
+    ];
+    for robust in ["less", "more"] {
+        let f = format!(
+            "InvertedTwoLinkPendulum/InvertedTwoLinkPendulum_controller_{robust}_robust.polar"
+        );
+        table.push((f, 4, vec![25, 25], vec![R, R, L], 2));
+    }
+    for k in 1..=9 {
+        let f = format!("VerticalCAS/VerticalCAS_controller_{k}.polar");
+        table.push((f, 3, vec![20; 5], r5.to_vec(), 9));
+    }
+    let files = table.len();
+    for (rel, n_in, hid, act, n_out) in table {
+        let rel = format!("arch_comp_polar/{rel}");
+        let net = load(&dir, &rel, format_from_path(&rel));
+        assert_eq!(
+            (net.inputs, hidden(&net), acts(&net), net.outputs()),
+            (n_in, hid, act, n_out),
+            "{rel}"
+        );
+        assert!(net.output_offset.iter().all(|&o| o == 0.0), "{rel}");
+        assert!(net.output_scale.iter().all(|&s| s == 1.0), "{rel}");
+    }
+    assert_eq!(files, 21);
+    let net = load(&dir, "mountain_car/nn_sig16x16", NetFormat::Polar);
+    assert_eq!(
+        (net.inputs, hidden(&net), acts(&net), net.outputs()),
+        (2, vec![16, 16], vec![S, S, T], 1)
+    );
+    assert_eq!((net.output_offset[0], net.output_scale[0]), (0.0, 1.0));
+}
+
+/// A separate, minimal reading of a POLAR text file and forward pass (interleaved layout).
+fn raw_polar_eval(text: &str, x: &[f64]) -> Vec<f64> {
+    let toks: Vec<&str> = text.split_whitespace().collect();
+    let int = |i: usize| toks[i].parse::<usize>().unwrap();
+    let (n_in, n_out, h) = (int(0), int(1), int(2));
+    let mut sizes: Vec<usize> = (0..h).map(|k| int(3 + k)).collect();
+    sizes.insert(0, n_in);
+    sizes.push(n_out);
+    let words: Vec<String> = toks[3 + h..4 + 2 * h]
+        .iter()
+        .map(|w| w.to_lowercase())
+        .collect();
+    let mut p = 4 + 2 * h;
+    let mut num = || {
+        p += 1;
+        toks[p - 1].parse::<f64>().unwrap()
+    };
+    let mut v = x.to_vec();
+    for k in 0..=h {
+        let mut out = Vec::new();
+        for _ in 0..sizes[k + 1] {
+            let mut z = 0.0;
+            for xj in &v {
+                z += num() * xj;
+            }
+            z += num();
+            out.push(match words[k].as_str() {
+                "relu" => z.max(0.0),
+                "tanh" => z.tanh(),
+                "sigmoid" => 1.0 / (1.0 + (-z).exp()),
+                "affine" => z,
+                w => panic!("activation {w}"),
+            });
+        }
+        v = out;
+    }
+    let (offset, scale) = (num(), num());
+    v.iter().map(|y| scale * (y - offset)).collect()
+}
+
+#[test]
+fn polar_eval_matches_an_independent_reading() {
+    let Some(dir) = peers() else { return };
+    for rel in [
+        "reachnn_benchmarks/nn_1_relu_tanh",
+        "reachnn_benchmarks/nn_5_relu",
+        "reachnn_benchmarks/nn_6_sigmoid",
+        "arch_comp_polar/ACC/ACC_controller_relu.polar",
+        "arch_comp_polar/VerticalCAS/VerticalCAS_controller_3.polar",
+        "mountain_car/nn_sig16x16",
+    ] {
+        let text = std::fs::read_to_string(dir.join(rel)).unwrap();
+        let net = read_network(text.as_bytes(), NetFormat::Polar, None).unwrap();
+        for x in points(net.inputs, 5) {
+            let (got, want) = (net.eval(&x), raw_polar_eval(&text, &x));
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= 1e-12 * (1.0 + w.abs()),
+                    "{rel} at {x:?}: {g} vs {w}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn tora_sigmoid_matches_the_published_values() {
+    // peers/README.md: at this x, POLAR's nn_6_sigmoid gives u = 22 (σ(z) - 0.5) = -0.844 and
+    // ClosedLoopReachability's TORA_sigmoid_controller (same weights) gives u = 11 σ(z) = 5.078.
+    let Some(dir) = peers() else { return };
+    let x = [-0.76, -0.44, 0.525, -0.29];
+    let polar = load(&dir, "reachnn_benchmarks/nn_6_sigmoid", NetFormat::Polar);
+    assert!(
+        (polar.eval(&x)[0] - -0.844).abs() < 5e-4,
+        "{:?}",
+        polar.eval(&x)
+    );
+    let clr = load(
+        &dir,
+        "arch_comp_polar/TORA/TORA_sigmoid_controller.polar",
+        NetFormat::Polar,
+    );
+    assert!(
+        (11.0 * clr.eval(&x)[0] - 5.078).abs() < 5e-4,
+        "{:?}",
+        clr.eval(&x)
+    );
+}
+
+#[test]
+fn reachnn_reader_on_stripped_activation_lines() {
+    let Some(dir) = peers() else { return };
+    let text = std::fs::read_to_string(dir.join("reachnn_benchmarks/nn_1_relu_tanh")).unwrap();
+    let polar = read_network(text.as_bytes(), NetFormat::Polar, None).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let stripped = [&lines[..5], &lines[8..]].concat().join("\n"); // drop ReLU, ReLU, tanh
+    let act = ReachnnActivation {
+        hidden: R,
+        output: T,
+    };
+    let net = read_network(stripped.as_bytes(), NetFormat::Reachnn, Some(act)).unwrap();
+    assert_eq!(net.layers, polar.layers);
+    assert_eq!(
+        (net.output_offset.clone(), net.output_scale.clone()),
+        (polar.output_offset, polar.output_scale)
+    );
+    // The POLAR reader on it points to the ReachNN variant, at line 6.
+    let e = read_network(stripped.as_bytes(), NetFormat::Polar, None).unwrap_err();
+    assert_eq!(e.location.as_deref(), Some("line 6"));
+    assert!(e.hint.unwrap().contains("format reachnn"));
+}
+
+#[test]
+fn json_roundtrip_of_a_peer_network() {
+    let Some(dir) = peers() else { return };
+    let net = load(&dir, "reachnn_benchmarks/nn_4_relu_tanh", NetFormat::Polar);
+    let json = to_json(&net);
+    let back = read_network(json.as_bytes(), NetFormat::Json, None).unwrap();
+    assert_eq!(back.layers, net.layers);
+    for x in points(3, 5) {
+        assert_eq!(back.eval(&x), net.eval(&x));
+    }
+}
+
+/// hnnc JSON for a network (written by the test, not by the module).
+fn to_json(net: &NetFile) -> String {
+    let layers: Vec<serde_json::Value> = net
+        .layers
+        .iter()
+        .map(|l| serde_json::json!({"weights": l.weights, "bias": l.bias, "activation": l.activation}))
+        .collect();
+    serde_json::json!({
+        "format": "hnnc-network", "version": 1, "inputs": net.inputs, "layers": layers,
+        "output_offset": net.output_offset, "output_scale": net.output_scale[0],
+        "meta": {"from": "test"}
+    })
+    .to_string()
+}
+
+#[test]
+fn malformed_real_files() {
+    let Some(dir) = peers() else { return };
+    let text = std::fs::read_to_string(dir.join("reachnn_benchmarks/nn_1_relu")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let err = |s: &str| read_network(s.as_bytes(), NetFormat::Polar, None).unwrap_err();
+    // Truncated: drop the last 100 lines.
+    let e = err(&lines[..lines.len() - 100].join("\n"));
+    assert!(
+        e.message.contains("ends inside layer 2") && e.message.contains("needs 503"),
+        "{e}"
+    );
+    assert_eq!(e.location, Some(format!("line {}", lines.len() - 100)));
+    // Extra numbers at the end.
+    let e = err(&format!("{text}\n0.5\n0.25\n"));
+    assert!(e.message.contains("2 more line"), "{e}");
+    // nan / inf / 1e400 at line 100.
+    for bad in ["nan", "inf", "1e400", "-1e999"] {
+        let mut l = lines.clone();
+        l[99] = bad;
+        let e = err(&l.join("\n"));
+        assert_eq!(e.location.as_deref(), Some("line 100"), "{bad}: {e}");
+        assert!(e.message.contains(bad), "{e}");
+    }
+    // A huge declared layer with a tiny file: a count error, no allocation of its size.
+    let e = err("2\n1\n2\n1000000\n1000000\nReLU\nReLU\nReLU\n0.5\n");
+    assert!(e.message.contains("limit"), "{e}");
+    let e = err("2\n1\n1\n1000000\nReLU\nReLU\n0.5\n");
+    assert!(e.message.contains("needs 4000003"), "{e}");
+    let e = err("2\n1\n-3\n");
+    assert!(e.message.contains("-3"), "{e}");
+    // A POLAR file named .json, and JSON named .polar.
+    let e = read_network(text.as_bytes(), NetFormat::Json, None).unwrap_err();
+    assert!(e.hint.unwrap().contains("POLAR"));
+    let json = to_json(&read_network(text.as_bytes(), NetFormat::Polar, None).unwrap());
+    let e = read_network(json.as_bytes(), NetFormat::Polar, None).unwrap_err();
+    assert!(e.hint.unwrap().contains("format json"));
+    let e = read_network(text.as_bytes(), NetFormat::Onnx, None).unwrap_err();
+    assert!(e.message.contains("not an ONNX model") && e.hint.unwrap().contains("POLAR"));
+}
+
+#[test]
+fn format_from_path_rules() {
+    assert_eq!(format_from_path("a/b/net.json"), NetFormat::Json);
+    assert_eq!(format_from_path("NET.JSON"), NetFormat::Json);
+    assert_eq!(format_from_path("x.onnx"), NetFormat::Onnx);
+    for p in [
+        "nn_1_relu",
+        "a.polar",
+        "a.nn",
+        "a.txt",
+        "dir.v2/nn",
+        "a.weird",
+    ] {
+        assert_eq!(format_from_path(p), NetFormat::Polar, "{p}");
+    }
+}
+
+#[test]
+fn empty_oversized_and_garbage_in_every_format() {
+    let act = Some(ReachnnActivation {
+        hidden: R,
+        output: L,
+    });
+    for f in [
+        NetFormat::Json,
+        NetFormat::Polar,
+        NetFormat::Reachnn,
+        NetFormat::Onnx,
+    ] {
+        let e = read_network(b"", f, act).unwrap_err();
+        assert!(e.message.contains("empty"), "{f:?}: {e}");
+        let e = read_network(b"\xde\xad\xbe\xef\x00\x01\x02garbage\xff", f, act).unwrap_err();
+        assert!(!e.message.is_empty(), "{f:?}");
+    }
+    let big = vec![b' '; super::MAX_FILE_BYTES + 1];
+    let e = read_network(&big, NetFormat::Polar, None).unwrap_err();
+    assert!(e.message.contains("256 MiB"), "{e}");
+}
+
+/// Runs every reader on `bytes`; the point is that none panics.
+fn read_all(bytes: &[u8]) {
+    let act = Some(ReachnnActivation {
+        hidden: R,
+        output: T,
+    });
+    for f in [
+        NetFormat::Json,
+        NetFormat::Polar,
+        NetFormat::Reachnn,
+        NetFormat::Onnx,
+    ] {
+        if let Ok(net) = read_network(bytes, f, act) {
+            // Whatever is accepted is consistent enough to evaluate.
+            let y = net.eval(&vec![0.5; net.inputs]);
+            assert_eq!(y.len(), net.outputs());
+        }
+    }
+}
+
+fn mutate(rng: &mut Rng, base: &[u8], alphabet: &[u8]) -> Vec<u8> {
+    let mut v = base.to_vec();
+    for _ in 0..1 + rng.below(4) {
+        let pos = rng.below(v.len() + 1);
+        let byte = if alphabet.is_empty() {
+            rng.next() as u8
+        } else {
+            alphabet[rng.below(alphabet.len())]
+        };
+        match rng.below(4) {
+            0 if pos < v.len() => v[pos] = byte,
+            1 => v.insert(pos, byte),
+            2 if pos < v.len() => {
+                v.remove(pos);
+            }
+            _ => v.truncate(pos),
+        }
+    }
+    v
+}
+
+#[test]
+fn fuzz_random_bytes_never_panic() {
+    let mut rng = Rng(12345);
+    let text_alphabet = b"0123456789.-+eE\n\n\n \r\tReLUtanhsigmoidAffine{}[]\":,";
+    for i in 0..3000 {
+        let len = rng.below(200);
+        let bytes: Vec<u8> = match i % 3 {
+            0 => (0..len).map(|_| rng.next() as u8).collect(),
+            1 => (0..len)
+                .map(|_| text_alphabet[rng.below(text_alphabet.len())])
+                .collect(),
+            _ => {
+                let mut v = b"2\n1\n1\n3\n".to_vec();
+                v.extend((0..len).map(|_| text_alphabet[rng.below(16)]));
+                v
+            }
+        };
+        read_all(&bytes);
+    }
+}
+
+#[test]
+fn fuzz_mutated_real_files_never_panic() {
+    let Some(dir) = peers() else { return };
+    let mut rng = Rng(777);
+    let polar = std::fs::read(dir.join("reachnn_benchmarks/nn_1_relu_tanh")).unwrap();
+    let json = to_json(&read_network(&polar, NetFormat::Polar, None).unwrap()).into_bytes();
+    let onnx = std::fs::read(dir.join("arch_comp_onnx/NAV/nn-nav-point.onnx")).unwrap();
+    for _ in 0..700 {
+        read_all(&mutate(&mut rng, &polar, b"0123456789.-e\n ReLU"));
+        read_all(&mutate(&mut rng, &json, b"0123456789.-e,[]{}\""));
+        read_all(&mutate(&mut rng, &onnx, b""));
+    }
+}

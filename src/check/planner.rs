@@ -1,0 +1,572 @@
+//! `planner` items: the control period, a single control law or a hierarchical planner
+//! (behavior layer, mode rules, trigger, one `mode` block per mode).
+
+use super::expr::Scope;
+use super::model::{
+    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, ModeDef, Planner, RuleDef, Selection,
+    TriggerSyntax,
+};
+use super::names::Global;
+use super::units::Dim;
+use super::{At, Checker};
+use crate::diag::{Code, Diagnostic, FileId, Span};
+use crate::syntax::{self as ast, ModeSelect, PlannerMember, TriggerKind};
+use std::collections::HashMap;
+
+impl Checker<'_> {
+    pub(super) fn check_planner(&mut self, at: At<ast::Planner>) {
+        let planner = self.planner_body(at).unwrap_or_else(|| Planner {
+            name: at.item.name.text.clone(),
+            doc: None,
+            system: usize::MAX,
+            period: Bounds::point(0.0),
+            trigger: None,
+            control: Control::Single { assign: Vec::new() },
+            origin: at.origin(at.item.name.span),
+            ok: false,
+        });
+        self.model.planners.push(planner);
+    }
+
+    fn planner_body(&mut self, at: At<ast::Planner>) -> Option<Planner> {
+        let errors_before = self.error_count();
+        let p = at.item;
+        let file = at.file;
+        let system = self.resolve(file, &p.system, "a system", |g| match g {
+            Global::System(i) => Some(*i),
+            _ => None,
+        });
+        let mut period: Option<Bounds> = None;
+        let mut trigger: Option<TriggerSyntax> = None;
+        let mut behavior: Option<&ast::Behavior> = None;
+        let mut assigns: Vec<&ast::Assign> = Vec::new();
+        let mut modes: Vec<&ast::Mode> = Vec::new();
+        let mut seen_every = false;
+        for m in &p.members {
+            match m {
+                PlannerMember::Every(e, span) => {
+                    if seen_every {
+                        self.duplicate_option(file, *span, "every");
+                    }
+                    seen_every = true;
+                    period = self.time_value(file, e, "the control period");
+                }
+                PlannerMember::Trigger(t) => {
+                    if trigger.is_some() {
+                        self.duplicate_option(file, t.span, "trigger");
+                    }
+                    trigger = self.trigger_syntax(file, t);
+                }
+                PlannerMember::Behavior(b) => {
+                    if behavior.is_some() {
+                        self.push(
+                            Diagnostic::error(
+                                Code::PlannerShape,
+                                "a planner has one `behavior` layer",
+                            )
+                            .at(file, b.span, "second `behavior`"),
+                        );
+                    }
+                    behavior = Some(b);
+                }
+                PlannerMember::Assign(a) => assigns.push(a),
+                PlannerMember::Mode(m) => modes.push(m),
+            }
+        }
+        if !seen_every {
+            self.push(
+                Diagnostic::error(
+                    Code::MissingPeriod,
+                    format!("planner `{}` has no control period", p.name.text),
+                )
+                .at(file, p.name.span, "no `every`")
+                .hint("add `every 0.5 s` (the planner's output is held for one period)"),
+            );
+        }
+        let system = system?;
+        let scope = Scope {
+            file,
+            system: Some(system),
+            states: true,
+            inputs: false,
+            params: true,
+            networks: true,
+            behavior: None,
+            param_ranges: false,
+            what: "the planner",
+            not_allowed: Code::WrongKind,
+        };
+        let control = match behavior {
+            None => {
+                if !modes.is_empty() {
+                    self.push(
+                        Diagnostic::error(
+                            Code::PlannerShape,
+                            "`mode` blocks need a `behavior` layer to choose between them",
+                        )
+                        .at(file, modes[0].span, "mode without a behavior layer")
+                        .hint("add `behavior NET(args) { MODE if CONDITION ... MODE otherwise }`"),
+                    );
+                }
+                if let Some(t) = p.members.iter().find_map(|m| match m {
+                    PlannerMember::Trigger(t) => Some(t),
+                    _ => None,
+                }) {
+                    self.push(
+                        Diagnostic::error(
+                            Code::BadTrigger,
+                            "`trigger` applies to a behavior layer, and this planner has none",
+                        )
+                        .at(file, t.span, "nothing to trigger"),
+                    );
+                }
+                let assign = self.assignments(
+                    file,
+                    system,
+                    &assigns,
+                    &scope,
+                    p.name.span,
+                    &format!("planner `{}`", p.name.text),
+                );
+                Control::Single { assign }
+            }
+            Some(b) => {
+                if let Some(a) = assigns.first() {
+                    self.push(
+                        Diagnostic::error(
+                            Code::PlannerShape,
+                            "a hierarchical planner assigns inputs inside its `mode` blocks, not at the top",
+                        )
+                        .at(file, a.span, "top-level assignment")
+                        .hint("move it into each `mode` block"),
+                    );
+                }
+                self.hierarchical(file, system, b, &modes, &scope)?
+            }
+        };
+        let ok = period.is_some() && self.error_count() == errors_before;
+        Some(Planner {
+            name: p.name.text.clone(),
+            doc: self.doc(at.loaded, p.span),
+            system,
+            period: period.unwrap_or(Bounds::point(0.0)),
+            trigger,
+            control,
+            origin: at.origin(p.name.span),
+            ok,
+        })
+    }
+
+    pub(super) fn trigger_syntax(
+        &mut self,
+        file: FileId,
+        t: &ast::Trigger,
+    ) -> Option<TriggerSyntax> {
+        Some(match &t.kind {
+            TriggerKind::Once => TriggerSyntax::Once,
+            TriggerKind::OnUpdate => TriggerSyntax::OnUpdate,
+            TriggerKind::Every(e) => {
+                TriggerSyntax::EverySeconds(self.time_value(file, e, "the trigger interval")?)
+            }
+        })
+    }
+
+    /// Checks one set of assignments (a single planner, or one mode): each target an
+    /// input, none twice, every input assigned, units agreeing.
+    fn assignments(
+        &mut self,
+        file: FileId,
+        system: usize,
+        assigns: &[&ast::Assign],
+        scope: &Scope,
+        owner_span: Span,
+        owner: &str,
+    ) -> Vec<Assignment> {
+        let mut out: Vec<Assignment> = Vec::new();
+        let mut seen: HashMap<usize, Span> = HashMap::new();
+        for a in assigns {
+            let lowered = self.lower(&a.value, scope);
+            let sys = &self.model.systems[system];
+            let Some(i) = sys.inputs.iter().position(|v| v.var.name == a.target.text) else {
+                let is_state = sys.states.iter().any(|v| v.name == a.target.text);
+                let inputs: Vec<String> = sys.inputs.iter().map(|v| v.var.name.clone()).collect();
+                let mut d = Diagnostic::error(
+                    Code::AssignNonInput,
+                    format!("`{}` is not an input of `{}`", a.target.text, sys.name),
+                )
+                .at(
+                    file,
+                    a.target.span,
+                    if is_state {
+                        "a state: only the plant's `der` changes it"
+                    } else {
+                        "not an input"
+                    },
+                );
+                if let Some(c) =
+                    crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str))
+                {
+                    d = d.hint(format!("did you mean `{c}`?"));
+                } else if !inputs.is_empty() {
+                    d = d.hint(format!("the inputs are: {}", inputs.join(", ")));
+                }
+                self.push(d);
+                continue;
+            };
+            if let Some(prev) = seen.get(&i) {
+                self.push(
+                    Diagnostic::error(
+                        Code::DuplicateAssign,
+                        format!("input `{}` is assigned twice", a.target.text),
+                    )
+                    .at(file, a.span, "assigned again here")
+                    .also(file, *prev, "first assigned here"),
+                );
+                continue;
+            }
+            seen.insert(i, a.span);
+            let Some((value, dim)) = lowered else {
+                continue;
+            };
+            if let Some(u) = sys.inputs[i].var.unit {
+                if !dim.fits(Dim::Known(u)) {
+                    self.unit_mismatch(
+                        file,
+                        a.value.span,
+                        dim,
+                        Dim::Known(u),
+                        &format!("input `{}`", a.target.text),
+                    );
+                    continue;
+                }
+            }
+            out.push(Assignment { input: i, value });
+        }
+        let sys = &self.model.systems[system];
+        let missing: Vec<String> = (0..sys.inputs.len())
+            .filter(|i| !seen.contains_key(i))
+            .map(|i| sys.inputs[i].var.name.clone())
+            .collect();
+        if !missing.is_empty() {
+            let list = missing
+                .iter()
+                .map(|m| format!("`{m}`"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            self.push(
+                Diagnostic::error(
+                    Code::InputNotAssigned,
+                    format!("{owner} does not assign input {list}"),
+                )
+                .at(file, owner_span, "every input must be assigned here")
+                .hint(format!("add `{} = ...`", missing[0])),
+            );
+        }
+        out.sort_by_key(|a| a.input);
+        out
+    }
+
+    fn hierarchical(
+        &mut self,
+        file: FileId,
+        system: usize,
+        b: &ast::Behavior,
+        modes: &[&ast::Mode],
+        scope: &Scope,
+    ) -> Option<Control> {
+        // The behavior source: a network, or the expert's `rule`.
+        let mut rule_scope = scope.clone();
+        let source = match &b.source {
+            Some((name, args, span)) => {
+                let lowered: Vec<Option<(super::model::Expr, Dim)>> =
+                    args.iter().map(|a| self.lower(a, scope)).collect();
+                let args: Option<Vec<_>> = lowered.into_iter().map(|l| l.map(|x| x.0)).collect();
+                match self.globals.get(&name.text).copied() {
+                    Some(Global::Network(net)) => {
+                        let info = &self.model.networks[net];
+                        let (inputs, decl) = (info.inputs, info.origin);
+                        if args.as_ref().is_some_and(|a| a.len() != inputs) {
+                            self.push(
+                                Diagnostic::error(
+                                    Code::NetworkArity,
+                                    format!(
+                                        "network `{}` takes {inputs} input(s) but is given {}",
+                                        name.text,
+                                        args.as_ref().map_or(0, Vec::len)
+                                    ),
+                                )
+                                .at(file, *span, "behavior network call")
+                                .also(
+                                    decl.file,
+                                    decl.span,
+                                    format!("its file declares {inputs} input(s)"),
+                                ),
+                            );
+                            return None;
+                        }
+                        let args = args?;
+                        rule_scope.behavior = Some((name.text.clone(), net, args.clone()));
+                        Some(BehaviorSource::Network { net, args })
+                    }
+                    _ if name.text == "rule" => Some(BehaviorSource::Rule { features: args? }),
+                    Some(g) => {
+                        self.push(
+                            Diagnostic::error(
+                                Code::WrongKind,
+                                format!("`{}` is {}, not a network", name.text, g.kind()),
+                            )
+                            .at(
+                                file,
+                                name.span,
+                                "expected a network, or `rule` for an expert",
+                            ),
+                        );
+                        None
+                    }
+                    None => {
+                        let mut nets = self.global_names(|g| matches!(g, Global::Network(_)));
+                        nets.push("rule".to_string());
+                        let refs: Vec<&str> = nets.iter().map(String::as_str).collect();
+                        self.unknown(file, name.span, &name.text, "network", &refs);
+                        None
+                    }
+                }
+            }
+            None => Some(BehaviorSource::Rule {
+                features: Vec::new(),
+            }),
+        };
+        // Modes, in the order the behavior layer names them.
+        let named: Vec<&ast::Name> = match &b.select {
+            ModeSelect::Rules(rules) => rules.iter().map(|r| &r.mode).collect(),
+            ModeSelect::Argmax(names) => names.iter().collect(),
+        };
+        let mut order: Vec<String> = Vec::new();
+        for n in &named {
+            if !order.contains(&n.text) {
+                order.push(n.text.clone());
+            }
+        }
+        let mut blocks: HashMap<&str, &ast::Mode> = HashMap::new();
+        let mut complete = true;
+        for m in modes {
+            if let Some(prev) = blocks.get(m.name.text.as_str()) {
+                self.push(
+                    Diagnostic::error(
+                        Code::DuplicateName,
+                        format!("mode `{}` has two blocks", m.name.text),
+                    )
+                    .at(file, m.name.span, "second block")
+                    .also(file, prev.name.span, "first block"),
+                );
+                complete = false;
+                continue;
+            }
+            blocks.insert(&m.name.text, m);
+            if !order.contains(&m.name.text) {
+                self.push(
+                    Diagnostic::error(
+                        Code::ModeWithoutRule,
+                        format!("no rule selects mode `{}`", m.name.text),
+                    )
+                    .at(file, m.name.span, "never selected")
+                    .also(
+                        file,
+                        b.span,
+                        "the behavior layer names the modes it selects",
+                    )
+                    .hint(format!(
+                        "add a rule `{} if ...`, or remove the block",
+                        m.name.text
+                    )),
+                );
+                complete = false;
+            }
+        }
+        for n in &named {
+            if !blocks.contains_key(n.text.as_str()) {
+                let mut d = Diagnostic::error(
+                    Code::ModeWithoutBlock,
+                    format!("mode `{}` has no `mode` block", n.text),
+                )
+                .at(file, n.span, "selected here");
+                let have: Vec<&str> = blocks.keys().copied().collect();
+                if let Some(c) = crate::diag::did_you_mean(&n.text, have) {
+                    d = d.hint(format!("did you mean `{c}`?"));
+                } else {
+                    d = d.hint(format!("add `mode {} {{ ... }}`", n.text));
+                }
+                self.push(d);
+                complete = false;
+            }
+        }
+        let selection = match &b.select {
+            ModeSelect::Rules(rules) => {
+                let mut out = Vec::new();
+                for (k, r) in rules.iter().enumerate() {
+                    let last = k + 1 == rules.len();
+                    match (&r.condition, last) {
+                        (None, false) => {
+                            self.push(
+                                Diagnostic::error(
+                                    Code::RuleOrder,
+                                    "`otherwise` must be the last rule",
+                                )
+                                .at(file, r.span, "rules after it could never be chosen")
+                                .hint("move it to the end"),
+                            );
+                            complete = false;
+                        }
+                        (Some(_), true) => {
+                            self.push(
+                                Diagnostic::error(
+                                    Code::RuleOrder,
+                                    "the last rule must be `otherwise`",
+                                )
+                                .at(
+                                    file,
+                                    r.span,
+                                    "no rule for states that match none of the conditions",
+                                )
+                                .hint(format!(
+                                    "end with `MODE otherwise`, e.g. `{} otherwise`",
+                                    r.mode.text
+                                )),
+                            );
+                            complete = false;
+                        }
+                        _ => {}
+                    }
+                    let condition = match &r.condition {
+                        Some(c) => match self.condition(c, &rule_scope) {
+                            Some(c) => Some(c),
+                            None => {
+                                complete = false;
+                                None
+                            }
+                        },
+                        None => None,
+                    };
+                    let mode = order.iter().position(|m| *m == r.mode.text).unwrap_or(0);
+                    out.push(RuleDef { mode, condition });
+                }
+                Selection::Rules { rules: out }
+            }
+            ModeSelect::Argmax(names) => {
+                if let Some(BehaviorSource::Network { net, .. }) = &source {
+                    let outputs = self.model.networks[*net].outputs;
+                    if outputs != names.len() || order.len() != names.len() {
+                        self.push(
+                            Diagnostic::error(
+                                Code::ArgmaxCount,
+                                format!("`argmax` names {} mode(s) but the network has {outputs} output(s)", names.len()),
+                            )
+                            .at(file, b.span, "one distinct mode per output, in output order"),
+                        );
+                        complete = false;
+                    }
+                } else {
+                    self.push(
+                        Diagnostic::error(Code::ArgmaxCount, "`argmax` needs a behavior network")
+                            .at(file, b.span, "no network to take the argmax of"),
+                    );
+                    complete = false;
+                }
+                Selection::Argmax
+            }
+        };
+        let mut mode_defs = Vec::new();
+        for name in &order {
+            let Some(m) = blocks.get(name.as_str()) else {
+                continue;
+            };
+            let refs: Vec<&ast::Assign> = m.assigns.iter().collect();
+            let assign = self.assignments(
+                file,
+                system,
+                &refs,
+                scope,
+                m.name.span,
+                &format!("mode `{name}`"),
+            );
+            mode_defs.push(ModeDef {
+                name: name.clone(),
+                assign,
+            });
+        }
+        let source = source?;
+        complete.then_some(Control::Hierarchical {
+            behavior: source,
+            selection,
+            modes: mode_defs,
+        })
+    }
+
+    /// Lowers a mode condition; comparisons must agree in units.
+    fn condition(&mut self, c: &ast::Condition, scope: &Scope) -> Option<Cond> {
+        match c {
+            ast::Condition::Not(inner, _) => Some(Cond::Not {
+                arg: Box::new(self.condition(inner, scope)?),
+            }),
+            ast::Condition::And(parts, _) | ast::Condition::Or(parts, _) => {
+                let args: Vec<Option<Cond>> =
+                    parts.iter().map(|p| self.condition(p, scope)).collect();
+                let args: Vec<Cond> = args.into_iter().collect::<Option<_>>()?;
+                Some(if matches!(c, ast::Condition::And(..)) {
+                    Cond::And { args }
+                } else {
+                    Cond::Or { args }
+                })
+            }
+            ast::Condition::Cmp(cmp) => {
+                let operands: Vec<Option<(super::model::Expr, Dim)>> =
+                    cmp.operands.iter().map(|e| self.lower(e, scope)).collect();
+                let operands: Vec<(super::model::Expr, Dim)> =
+                    operands.into_iter().collect::<Option<_>>()?;
+                let mut parts = Vec::new();
+                for (k, (op, _)) in cmp.ops.iter().enumerate() {
+                    let (l, r) = (&operands[k], &operands[k + 1]);
+                    if let Err((a, b)) = l.1.join(r.1) {
+                        self.push(
+                            Diagnostic::error(
+                                Code::UnitMismatch,
+                                format!("comparison of `{a}` with `{b}`"),
+                            )
+                            .at(
+                                scope.file,
+                                cmp.operands[k + 1].span,
+                                format!("this has unit `{b}`"),
+                            )
+                            .also(
+                                scope.file,
+                                cmp.operands[k].span,
+                                format!("this has unit `{a}`"),
+                            ),
+                        );
+                        return None;
+                    }
+                    parts.push(Cond::Cmp {
+                        lhs: l.0.clone(),
+                        cmp: cmp_of(*op),
+                        rhs: r.0.clone(),
+                    });
+                }
+                Some(if parts.len() == 1 {
+                    parts.pop()?
+                } else {
+                    Cond::And { args: parts }
+                })
+            }
+        }
+    }
+}
+
+pub(super) fn cmp_of(op: ast::CmpOp) -> Cmp {
+    match op {
+        ast::CmpOp::Le => Cmp::Le,
+        ast::CmpOp::Lt => Cmp::Lt,
+        ast::CmpOp::Ge => Cmp::Ge,
+        ast::CmpOp::Gt => Cmp::Gt,
+        ast::CmpOp::Eq => Cmp::Eq,
+    }
+}

@@ -1,0 +1,407 @@
+//! `scenario` items: the initial box, timed updates, unsafe / goal / reach sets, the
+//! horizon and merge windows.
+
+use super::expr::Scope;
+use super::model::{Bounds, Expr, Reach, Scenario, Update, Window};
+use super::names::Global;
+use super::units::Dim;
+use super::{At, Checker};
+use crate::diag::{Code, Diagnostic, Span};
+use crate::syntax::{self as ast, InitValue, ScenarioMember};
+use std::collections::HashMap;
+
+impl Checker<'_> {
+    pub(super) fn check_scenario(&mut self, at: At<ast::Scenario>) {
+        let errors_before = self.error_count();
+        let s = at.item;
+        let mut scenario = Scenario {
+            name: s.name.text.clone(),
+            doc: self.doc(at.loaded, s.span),
+            system: usize::MAX,
+            initial: Vec::new(),
+            updates: Vec::new(),
+            unsafe_sets: Vec::new(),
+            goals: Vec::new(),
+            reach: Vec::new(),
+            horizon: Bounds::point(0.0),
+            windows: Vec::new(),
+            origin: at.origin(s.name.span),
+            ok: false,
+        };
+        if let Some(system) = self.resolve(at.file, &s.system, "a system", |g| match g {
+            Global::System(i) => Some(*i),
+            _ => None,
+        }) {
+            scenario.system = system;
+            self.scenario_body(at, &mut scenario);
+        }
+        scenario.ok = scenario.system != usize::MAX && self.error_count() == errors_before;
+        self.model.scenarios.push(scenario);
+    }
+
+    fn scenario_body(&mut self, at: At<ast::Scenario>, out: &mut Scenario) {
+        let s = at.item;
+        let file = at.file;
+        let system = out.system;
+        let n = self.model.systems[system].states.len();
+        let mut initial: Vec<Option<(Bounds, Span)>> = vec![None; n];
+        let mut initial_span: Option<Span> = None;
+        let mut horizon: Option<(Bounds, Span)> = None;
+        let mut set_names: HashMap<String, Span> = HashMap::new();
+        let mut name_set = |this: &mut Self, name: &ast::Name| {
+            if let Some(prev) = set_names.get(&name.text) {
+                this.push(
+                    Diagnostic::error(
+                        Code::DuplicateName,
+                        format!("`{}` is defined twice in `{}`", name.text, s.name.text),
+                    )
+                    .at(file, name.span, "defined again here")
+                    .also(file, *prev, "first defined here"),
+                );
+            } else {
+                set_names.insert(name.text.clone(), name.span);
+            }
+        };
+        for m in &s.members {
+            match m {
+                ScenarioMember::Initial(entries, span) => {
+                    if initial_span.is_some() {
+                        self.duplicate_option(file, *span, "initial");
+                    }
+                    initial_span = Some(*span);
+                    for e in entries {
+                        self.initial_entry(file, system, e, &mut initial);
+                    }
+                }
+                ScenarioMember::Horizon(e, span) => {
+                    if horizon.is_some() {
+                        self.duplicate_option(file, *span, "horizon");
+                    }
+                    if let Some(h) = self.time_value(file, e, "the horizon") {
+                        horizon = Some((h, e.span));
+                    }
+                }
+                ScenarioMember::Unsafe(set) | ScenarioMember::Goal(set) => {
+                    name_set(self, &set.name);
+                    if let Some(ls) =
+                        self.linear_set(file, system, &set.name.text, &set.constraints, set.span)
+                    {
+                        if matches!(m, ScenarioMember::Unsafe(_)) {
+                            out.unsafe_sets.push(ls);
+                        } else {
+                            out.goals.push(ls);
+                        }
+                    }
+                }
+                ScenarioMember::Reach { set, time } => {
+                    name_set(self, &set.name);
+                    let t = self.time_value(file, time, "the time of a reach obligation");
+                    let ls =
+                        self.linear_set(file, system, &set.name.text, &set.constraints, set.span);
+                    if let (Some(set), Some(time)) = (ls, t) {
+                        out.reach.push(Reach { set, time });
+                    }
+                }
+                ScenarioMember::Window {
+                    name,
+                    var,
+                    range,
+                    avoid,
+                    span,
+                } => {
+                    name_set(self, name);
+                    let states = &self.model.systems[system].states;
+                    let Some(state) = states.iter().position(|v| v.name == var.text) else {
+                        let names: Vec<String> = states.iter().map(|v| v.name.clone()).collect();
+                        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+                        self.unknown(file, var.span, &var.text, "state", &refs);
+                        continue;
+                    };
+                    let unit = states[state].unit;
+                    let r = self.interval(file, range, unit, "the window range");
+                    let a = self.linear_set(file, system, &name.text, avoid, *span);
+                    if let (Some(range), Some(avoid)) = (r, a) {
+                        out.windows.push(Window {
+                            name: name.text.clone(),
+                            doc: self.doc(at.loaded, *span),
+                            state,
+                            range,
+                            avoid,
+                        });
+                    }
+                }
+                ScenarioMember::At { .. } => {}
+            }
+        }
+        // Updates after the initial set: their clock must have a point initial value.
+        for m in &s.members {
+            if let ScenarioMember::At {
+                clock,
+                time,
+                assigns,
+                span,
+            } = m
+            {
+                if let Some(u) = self.update(file, system, clock, time, assigns, *span, &initial) {
+                    out.updates.push(u);
+                }
+            }
+        }
+        out.updates.sort_by(|a, b| a.time.lo.total_cmp(&b.time.lo));
+        let missing: Vec<String> = (0..n)
+            .filter(|i| initial[*i].is_none())
+            .map(|i| self.model.systems[system].states[i].name.clone())
+            .collect();
+        if !missing.is_empty() {
+            let list = missing
+                .iter()
+                .map(|m| format!("`{m}`"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            self.push(
+                Diagnostic::error(
+                    Code::InitialIncomplete,
+                    format!("the initial set does not give {list}"),
+                )
+                .at(
+                    file,
+                    initial_span.unwrap_or(s.name.span),
+                    "every state needs an initial interval or value",
+                )
+                .hint(format!(
+                    "add `{} in [lo, hi]` or `{} = value` to `initial`",
+                    missing[0], missing[0]
+                )),
+            );
+        }
+        out.initial = initial
+            .iter()
+            .map(|b| b.map_or(Bounds::point(0.0), |b| b.0))
+            .collect();
+        out.horizon = match horizon {
+            Some((h, _)) => h,
+            None => match out
+                .reach
+                .iter()
+                .map(|r| r.time)
+                .max_by(|a, b| a.hi.total_cmp(&b.hi))
+            {
+                Some(t) => t,
+                None => {
+                    self.push(
+                        Diagnostic::error(Code::MissingHorizon, format!("scenario `{}` has no horizon", s.name.text))
+                            .at(file, s.name.span, "how long should the analysis run?")
+                            .hint("add `horizon 10 s` (or a `reach ... at T` obligation, whose time is then the horizon)"),
+                    );
+                    Bounds::point(0.0)
+                }
+            },
+        };
+        for r in &out.reach {
+            if r.time.lo > out.horizon.hi {
+                let origin = r.set.origin;
+                self.push(
+                    Diagnostic::error(
+                        Code::BadTime,
+                        format!("reach obligation `{}` is after the horizon", r.set.name),
+                    )
+                    .at(
+                        origin.file,
+                        origin.span,
+                        "its time is later than the horizon",
+                    )
+                    .hint("raise the horizon or move the obligation earlier"),
+                );
+            }
+        }
+    }
+
+    fn initial_entry(
+        &mut self,
+        file: crate::diag::FileId,
+        system: usize,
+        e: &ast::InitEntry,
+        initial: &mut [Option<(Bounds, Span)>],
+    ) {
+        let sys = &self.model.systems[system];
+        let Some(i) = sys.states.iter().position(|v| v.name == e.state.text) else {
+            let is_other = sys.inputs.iter().any(|v| v.var.name == e.state.text)
+                || sys.params.iter().any(|v| v.var.name == e.state.text);
+            if is_other {
+                self.push(
+                    Diagnostic::error(
+                        Code::WrongKind,
+                        format!(
+                            "`{}` is not a state: the initial set gives states only",
+                            e.state.text
+                        ),
+                    )
+                    .at(file, e.state.span, "an input or parameter"),
+                );
+            } else {
+                let names: Vec<String> = sys.states.iter().map(|v| v.name.clone()).collect();
+                let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+                self.unknown(file, e.state.span, &e.state.text, "state", &refs);
+            }
+            return;
+        };
+        let unit = sys.states[i].unit;
+        if let Some((_, prev)) = initial[i] {
+            self.push(
+                Diagnostic::error(
+                    Code::InitialDuplicate,
+                    format!("state `{}` is given twice in the initial set", e.state.text),
+                )
+                .at(file, e.span, "given again here")
+                .also(file, prev, "first given here"),
+            );
+            return;
+        }
+        let value = match &e.value {
+            InitValue::In(iv) => self.interval(file, iv, unit, "an initial interval"),
+            InitValue::Eq(v) => {
+                let c = self.const_expr(file, v, "an initial value");
+                c.and_then(|(b, d)| {
+                    let want = unit.map_or(Dim::Free, Dim::Known);
+                    if d.fits(want) {
+                        Some(b)
+                    } else {
+                        self.unit_mismatch(
+                            file,
+                            v.span,
+                            d,
+                            want,
+                            &format!("state `{}`", e.state.text),
+                        );
+                        None
+                    }
+                })
+            }
+        };
+        initial[i] = value.map(|b| (b, e.span));
+        if value.is_none() {
+            // Reported already; mark as given so the coverage check does not repeat it.
+            initial[i] = Some((Bounds::point(0.0), e.span));
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn update(
+        &mut self,
+        file: crate::diag::FileId,
+        system: usize,
+        clock: &ast::Name,
+        time: &ast::Expr,
+        assigns: &[ast::Assign],
+        span: Span,
+        initial: &[Option<(Bounds, Span)>],
+    ) -> Option<Update> {
+        let sys = &self.model.systems[system];
+        let Some(c) = sys.states.iter().position(|v| v.name == clock.text) else {
+            let names: Vec<String> = sys.states.iter().map(|v| v.name.clone()).collect();
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            self.unknown(file, clock.span, &clock.text, "state", &refs);
+            return None;
+        };
+        let is_clock = matches!(sys.flow.get(c), Some(Some(Expr::Const { lo, hi })) if *lo == 1.0 && *hi == 1.0);
+        if !is_clock {
+            self.push(
+                Diagnostic::error(
+                    Code::NotAClock,
+                    format!(
+                        "`{}` is not a clock: updates are timed by a state with `der {} = 1`",
+                        clock.text, clock.text
+                    ),
+                )
+                .at(file, clock.span, "not a clock")
+                .hint("time updates by a clock state, e.g. `state t: s` with `der t = 1`"),
+            );
+            return None;
+        }
+        match initial.get(c).copied().flatten() {
+            Some((b, _)) if b.is_point() => {}
+            Some((_, at)) => {
+                self.push(
+                    Diagnostic::error(
+                        Code::NotAClock,
+                        format!("clock `{}` must start at a single value", clock.text),
+                    )
+                    .at(file, clock.span, "update timed by this clock")
+                    .also(file, at, "initial interval given here")
+                    .hint(format!("write `{} = value` in `initial`", clock.text)),
+                );
+                return None;
+            }
+            None => return None,
+        }
+        let unit = sys.states[c].unit;
+        let (t, dim) = self.const_expr(file, time, "an update time")?;
+        let want = unit.map_or(Dim::Free, Dim::Known);
+        if !dim.fits(want) {
+            self.unit_mismatch(
+                file,
+                time.span,
+                dim,
+                want,
+                &format!("clock `{}`", clock.text),
+            );
+            return None;
+        }
+        let scope = Scope {
+            file,
+            system: Some(system),
+            states: true,
+            inputs: false,
+            params: true,
+            networks: false,
+            behavior: None,
+            param_ranges: false,
+            what: "an update",
+            not_allowed: Code::WrongKind,
+        };
+        let mut assign = Vec::new();
+        let mut seen: HashMap<usize, Span> = HashMap::new();
+        for a in assigns {
+            let lowered = self.lower(&a.value, &scope);
+            let sys = &self.model.systems[system];
+            let Some(i) = sys.states.iter().position(|v| v.name == a.target.text) else {
+                let names: Vec<String> = sys.states.iter().map(|v| v.name.clone()).collect();
+                let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+                self.unknown(file, a.target.span, &a.target.text, "state", &refs);
+                continue;
+            };
+            if let Some(prev) = seen.insert(i, a.span) {
+                self.push(
+                    Diagnostic::error(
+                        Code::DuplicateAssign,
+                        format!("state `{}` is updated twice at once", a.target.text),
+                    )
+                    .at(file, a.span, "again here")
+                    .also(file, prev, "first here"),
+                );
+                continue;
+            }
+            let Some((v, d)) = lowered else { continue };
+            let want = self.model.systems[system].states[i]
+                .unit
+                .map_or(Dim::Free, Dim::Known);
+            if !d.fits(want) {
+                self.unit_mismatch(
+                    file,
+                    a.value.span,
+                    d,
+                    want,
+                    &format!("state `{}`", a.target.text),
+                );
+                continue;
+            }
+            assign.push((i, v));
+        }
+        Some(Update {
+            time: t,
+            clock: c,
+            assign,
+            origin: super::Origin { file, span },
+        })
+    }
+}

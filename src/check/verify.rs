@@ -1,0 +1,521 @@
+//! `verify` and `train` items: a planner on a scenario, with the checks that need both
+//! (control steps), the expectation and the analysis options.
+
+use super::bounds;
+use super::model::{
+    BinOp, Bounds, Control, Expectation, Method, Partition, Train, Trigger, TriggerSyntax, Verify,
+};
+use super::names::Global;
+use super::netfile::Activation;
+use super::{At, Checker};
+use crate::diag::{Code, Diagnostic, FileId, Span};
+use crate::syntax::{self as ast, Expect, MethodSyntax, TrainOption, VerifyOption};
+
+/// Defaults when a method is named without its parameter.
+pub const DEFAULT_BERNSTEIN_DEGREE: u32 = 3;
+pub const DEFAULT_TAYLOR_ORDER: u32 = 4;
+/// Defaults of `train`.
+pub const DEFAULT_TRAIN_SAMPLES: u64 = 10_000;
+
+/// `duration / period` when it is a whole number of periods (exactly, for the decimals
+/// the source wrote: the interval of the ratio holds the exact ratio).
+pub fn whole_steps(duration: Bounds, period: Bounds) -> Option<usize> {
+    let ratio = bounds::bin(BinOp::Div, duration, period)?;
+    let k = ((ratio.lo + ratio.hi) / 2.0).round();
+    ((0.0..1e9).contains(&k) && ratio.lo <= k && k <= ratio.hi).then_some(k as usize)
+}
+
+impl Checker<'_> {
+    pub(super) fn check_verify(&mut self, at: At<ast::Verify>) {
+        let v = at.item;
+        let file = at.file;
+        let planner = self.resolve(file, &v.planner, "a planner", |g| match g {
+            Global::Planner(i) => Some(*i),
+            _ => None,
+        });
+        let scenario = self.resolve(file, &v.scenario, "a scenario", |g| match g {
+            Global::Scenario(i) => Some(*i),
+            _ => None,
+        });
+        let mut seen: Vec<(&'static str, Span)> = Vec::new();
+        let mut once = |this: &mut Self, key: &'static str, span: Span| {
+            if seen.iter().any(|(k, _)| *k == key) {
+                this.duplicate_option(file, span, key);
+            }
+            seen.push((key, span));
+        };
+        let mut expect = None;
+        let mut method = None;
+        let mut partition = Partition::Auto;
+        let mut samples = None;
+        let mut time_limit_s = None;
+        let mut period_override = None;
+        let mut trigger_override: Option<(TriggerSyntax, Span)> = None;
+        for o in &v.options {
+            match o {
+                VerifyOption::Expect(e, span) => {
+                    once(self, "expect", *span);
+                    expect = Some((e, *span));
+                }
+                VerifyOption::Method(m, span) => {
+                    once(self, "method", *span);
+                    method = match m {
+                        MethodSyntax::Interval => Some(Method::Interval),
+                        MethodSyntax::Bernstein(d) => {
+                            let degree = match d {
+                                Some(e) => self
+                                    .whole_number(file, e, "a Bernstein degree", 1, 12)
+                                    .map(|x| x as u32),
+                                None => Some(DEFAULT_BERNSTEIN_DEGREE),
+                            };
+                            degree.map(|degree| Method::Bernstein { degree })
+                        }
+                        MethodSyntax::Taylor(o) => {
+                            let order = match o {
+                                Some(e) => self
+                                    .whole_number(file, e, "a Taylor order", 1, 12)
+                                    .map(|x| x as u32),
+                                None => Some(DEFAULT_TAYLOR_ORDER),
+                            };
+                            order.map(|order| Method::Taylor { order })
+                        }
+                    };
+                }
+                VerifyOption::Partition(p, span) => {
+                    once(self, "partition", *span);
+                    if let Some(e) = p {
+                        if let Some((b, _)) = self.const_expr(file, e, "a partition width") {
+                            if b.lo > 0.0 && b.hi <= 1.0 {
+                                partition = Partition::Fixed { width: b.lo };
+                            } else {
+                                self.push(
+                                    Diagnostic::error(Code::BadOption, "a partition width is a fraction of the initial box, in (0, 1]")
+                                        .at(file, e.span, "out of range")
+                                        .hint("`partition 0.05` starts from cells 1/20 of the initial box wide; `partition auto` chooses"),
+                                );
+                            }
+                        }
+                    }
+                }
+                VerifyOption::Samples(e, span) => {
+                    once(self, "samples", *span);
+                    samples =
+                        self.whole_number(file, e, "the number of samples", 0, 1_000_000_000_000);
+                }
+                VerifyOption::TimeLimit(e, span) => {
+                    once(self, "time limit", *span);
+                    time_limit_s = self.time_value(file, e, "the time limit").map(|b| b.hi);
+                }
+                VerifyOption::Every(e, span) => {
+                    once(self, "every", *span);
+                    period_override = self.time_value(file, e, "the control period");
+                }
+                VerifyOption::Trigger(t) => {
+                    once(self, "trigger", t.span);
+                    trigger_override = self.trigger_syntax(file, t).map(|s| (s, t.span));
+                }
+            }
+        }
+        let (Some(pi), Some(si)) = (planner, scenario) else {
+            return;
+        };
+        let (p, s) = (&self.model.planners[pi], &self.model.scenarios[si]);
+        if !p.ok || !s.ok {
+            return;
+        }
+        if p.system != s.system {
+            let (ps, ss) = (
+                self.model.systems[p.system].name.clone(),
+                self.model.systems[s.system].name.clone(),
+            );
+            self.push(
+                Diagnostic::error(
+                    Code::SystemMismatch,
+                    format!(
+                        "planner `{}` is for `{ps}` but scenario `{}` is for `{ss}`",
+                        p.name, s.name
+                    ),
+                )
+                .at(file, v.planner.span, format!("for `{ps}`"))
+                .also(file, v.scenario.span, format!("for `{ss}`")),
+            );
+            return;
+        }
+        let errors_before = self.error_count();
+        let period = period_override.unwrap_or(p.period);
+        let hierarchical = matches!(p.control, Control::Hierarchical { .. });
+        let (p_name, p_trigger) = (p.name.clone(), p.trigger);
+        if let (Some((_, span)), false) = (trigger_override, hierarchical) {
+            self.push(
+                Diagnostic::error(
+                    Code::BadTrigger,
+                    format!("planner `{p_name}` has no behavior layer to trigger"),
+                )
+                .at(file, span, "nothing to trigger"),
+            );
+        }
+        let trigger_syntax = trigger_override.map(|t| t.0).or(p_trigger);
+        let trigger = if hierarchical {
+            self.resolve_trigger(file, v.span, trigger_syntax, period, si)
+        } else {
+            None
+        };
+        let s = &self.model.scenarios[si];
+        let horizon_steps = whole_steps(s.horizon, period).filter(|k| *k > 0);
+        let (horizon, s_origin, s_name) = (s.horizon, s.origin, s.name.clone());
+        if horizon_steps.is_none() {
+            self.push(
+                Diagnostic::error(
+                    Code::BadTime,
+                    format!("the horizon of `{s_name}` is not a whole number of control periods"),
+                )
+                .at(file, v.span, format!("control period {} s", show(period)))
+                .also(
+                    s_origin.file,
+                    s_origin.span,
+                    format!("horizon {} s", show(horizon)),
+                )
+                .hint(
+                    "make the horizon a multiple of the period (the engine analyses whole steps)",
+                ),
+            );
+        }
+        let mut update_steps = Vec::new();
+        let updates = self.model.scenarios[si].updates.clone();
+        let initial = self.model.scenarios[si].initial.clone();
+        for u in &updates {
+            let start = initial.get(u.clock).copied().unwrap_or(Bounds::point(0.0));
+            let after = bounds::bin(BinOp::Sub, u.time, start);
+            match after.filter(|a| a.hi >= 0.0).and_then(|a| {
+                whole_steps(
+                    Bounds {
+                        lo: a.lo.max(0.0),
+                        hi: a.hi,
+                    },
+                    period,
+                )
+            }) {
+                Some(k) if horizon_steps.is_none_or(|h| k <= h) => update_steps.push(k),
+                _ => {
+                    self.push(
+                        Diagnostic::error(Code::UpdateOffStep, "this update does not fall on a control step within the horizon")
+                            .at(u.origin.file, u.origin.span, format!("{} s after the clock's start", show(after.unwrap_or(u.time))))
+                            .also(file, v.span, format!("control period {} s", show(period)))
+                            .hint("updates happen at control steps: the time since the clock's start must be a multiple of the period"),
+                    );
+                }
+            }
+        }
+        let mut reach_steps = Vec::new();
+        for r in &self.model.scenarios[si].reach.clone() {
+            match whole_steps(r.time, period) {
+                Some(k) => reach_steps.push(k),
+                None => self.push(
+                    Diagnostic::error(
+                        Code::BadTime,
+                        format!("reach obligation `{}` is not at a control step", r.set.name),
+                    )
+                    .at(
+                        r.set.origin.file,
+                        r.set.origin.span,
+                        format!("at {} s", show(r.time)),
+                    )
+                    .also(
+                        file,
+                        v.span,
+                        format!("control period {} s", show(period)),
+                    ),
+                ),
+            }
+        }
+        let expectation = expect.and_then(|(e, span)| self.expectation(file, e, span, si));
+        if self.error_count() != errors_before {
+            return;
+        }
+        self.model.verifies.push(Verify {
+            planner: pi,
+            scenario: si,
+            expect: expectation,
+            method,
+            partition,
+            samples,
+            time_limit_s,
+            horizon_steps: horizon_steps.unwrap_or(0),
+            update_steps,
+            reach_steps,
+            trigger,
+            period,
+            root: at.loaded.root,
+            origin: at.origin(v.span),
+        });
+    }
+
+    fn resolve_trigger(
+        &mut self,
+        file: FileId,
+        span: Span,
+        t: Option<TriggerSyntax>,
+        period: Bounds,
+        scenario: usize,
+    ) -> Option<Trigger> {
+        Some(match t {
+            None => Trigger::Every { steps: 1 },
+            Some(TriggerSyntax::Once) => Trigger::Once,
+            Some(TriggerSyntax::OnUpdate) => {
+                if self.model.scenarios[scenario].updates.is_empty() {
+                    let name = self.model.scenarios[scenario].name.clone();
+                    self.push(
+                        Diagnostic::warning(
+                            Code::UnusedUpdateTrigger,
+                            format!(
+                                "`trigger on update`, but scenario `{name}` has no `at` updates"
+                            ),
+                        )
+                        .at(file, span, "the behavior layer runs only at the first step")
+                        .hint("use `trigger once` to say so, or add `at` updates to the scenario"),
+                    );
+                }
+                Trigger::OnUpdate
+            }
+            Some(TriggerSyntax::EverySeconds(d)) => match whole_steps(d, period).filter(|k| *k > 0)
+            {
+                Some(steps) => Trigger::Every { steps },
+                None => {
+                    self.push(
+                        Diagnostic::error(Code::BadTrigger, "the trigger interval is not a whole number of control periods")
+                            .at(file, span, format!("trigger every {} s, control period {} s", show(d), show(period)))
+                            .hint("the behavior layer runs at control steps: use a multiple of the period"),
+                    );
+                    return None;
+                }
+            },
+        })
+    }
+
+    fn expectation(
+        &mut self,
+        file: FileId,
+        e: &Expect,
+        span: Span,
+        scenario: usize,
+    ) -> Option<Expectation> {
+        let windows: Vec<String> = self.model.scenarios[scenario]
+            .windows
+            .iter()
+            .map(|w| w.name.clone())
+            .collect();
+        let pick = |this: &mut Self, name: Option<&ast::Name>| -> Option<usize> {
+            match name {
+                Some(n) => match windows.iter().position(|w| *w == n.text) {
+                    Some(i) => Some(i),
+                    None => {
+                        let refs: Vec<&str> = windows.iter().map(String::as_str).collect();
+                        this.unknown(file, n.span, &n.text, "window", &refs);
+                        None
+                    }
+                },
+                None if windows.len() == 1 => Some(0),
+                None => {
+                    let sname = this.model.scenarios[scenario].name.clone();
+                    let d = if windows.is_empty() {
+                        Diagnostic::error(Code::ExpectWindow, format!("scenario `{sname}` has no `window` to expect"))
+                            .at(file, span, "window expectation")
+                            .hint("add `window NAME over STATE in [a, b] avoiding { ... }` to the scenario, or expect `safe`")
+                    } else {
+                        Diagnostic::error(
+                            Code::ExpectWindow,
+                            format!(
+                                "scenario `{sname}` has {} windows: say which",
+                                windows.len()
+                            ),
+                        )
+                        .at(file, span, "which window?")
+                        .hint(format!("write `expect window {} [a, b]`", windows[0]))
+                    };
+                    this.push(d);
+                    None
+                }
+            }
+        };
+        Some(match e {
+            Expect::Safe => Expectation::Safe,
+            Expect::Unsafe => Expectation::Unsafe,
+            Expect::Unknown => Expectation::Unknown,
+            Expect::NoWindow => Expectation::NoWindow {
+                window: pick(self, None)?,
+            },
+            Expect::Window(name, range) => {
+                let w = pick(self, name.as_ref())?;
+                let state = self.model.scenarios[scenario].windows[w].state;
+                let system = self.model.scenarios[scenario].system;
+                let unit = self.model.systems[system].states[state].unit;
+                let b = self.interval(file, range, unit, "an expected window")?;
+                Expectation::Window {
+                    window: w,
+                    lo: b.lo,
+                    hi: b.hi,
+                }
+            }
+        })
+    }
+
+    pub(super) fn check_train(&mut self, at: At<ast::Train>) {
+        let t = at.item;
+        let file = at.file;
+        let pick_planner = |g: &Global| match g {
+            Global::Planner(i) => Some(*i),
+            _ => None,
+        };
+        let target = self.resolve(file, &t.target, "a planner", pick_planner);
+        let expert = self.resolve(file, &t.expert, "a planner", pick_planner);
+        let scenario = self.resolve(file, &t.scenario, "a scenario", |g| match g {
+            Global::Scenario(i) => Some(*i),
+            _ => None,
+        });
+        let mut seen: Vec<&'static str> = Vec::new();
+        let (mut hidden, mut hidden_act, mut output_act) =
+            (vec![10, 10], Activation::Relu, Activation::Tanh);
+        let (mut samples, mut seed, mut epochs) = (DEFAULT_TRAIN_SAMPLES, 0, None);
+        for o in &t.options {
+            let (key, span) = match o {
+                TrainOption::Hidden(_, _, s) => ("hidden", *s),
+                TrainOption::Output(_, s) => ("output", *s),
+                TrainOption::Samples(_, s) => ("samples", *s),
+                TrainOption::Seed(_, s) => ("seed", *s),
+                TrainOption::Epochs(_, s) => ("epochs", *s),
+            };
+            if seen.contains(&key) {
+                self.duplicate_option(file, span, key);
+            }
+            seen.push(key);
+            match o {
+                TrainOption::Hidden(sizes, act, _) => {
+                    hidden = sizes
+                        .iter()
+                        .filter_map(|e| self.whole_number(file, e, "a hidden layer size", 1, 4096))
+                        .map(|x| x as usize)
+                        .collect();
+                    if let Some(a) = act {
+                        hidden_act = self.activation_word(file, a).unwrap_or(hidden_act);
+                    }
+                }
+                TrainOption::Output(a, _) => {
+                    output_act = self.activation_word(file, a).unwrap_or(output_act)
+                }
+                TrainOption::Samples(e, _) => {
+                    samples = self
+                        .whole_number(file, e, "the number of samples", 1, 100_000_000)
+                        .unwrap_or(samples)
+                }
+                TrainOption::Seed(e, _) => {
+                    seed = self
+                        .whole_number(file, e, "the seed", 0, u32::MAX as u64)
+                        .unwrap_or(seed)
+                }
+                TrainOption::Epochs(e, _) => {
+                    epochs = self.whole_number(file, e, "the number of epochs", 1, 1_000_000)
+                }
+            }
+        }
+        let (Some(ti), Some(ei), Some(si)) = (target, expert, scenario) else {
+            return;
+        };
+        let (tp, ep, sc) = (
+            &self.model.planners[ti],
+            &self.model.planners[ei],
+            &self.model.scenarios[si],
+        );
+        if !tp.ok || !ep.ok || !sc.ok {
+            return;
+        }
+        let mut problems: Vec<(String, Span)> = Vec::new();
+        if tp.system != ep.system || tp.system != sc.system {
+            problems.push((
+                "the target planner, the expert and the scenario must be for the same system"
+                    .into(),
+                t.span,
+            ));
+        }
+        let mut expert_nets = Vec::new();
+        ep.control.clone().visit_nets(&mut |n| expert_nets.push(*n));
+        if let Some(n) = expert_nets.first() {
+            problems.push((format!("the expert `{}` calls network `{}`; an expert is written with expressions only", ep.name, self.model.networks[*n].name), t.expert.span));
+        }
+        match (&tp.control, &ep.control) {
+            (Control::Hierarchical { modes: a, .. }, Control::Hierarchical { modes: b, .. }) => {
+                let mut x: Vec<&str> = a.iter().map(|m| m.name.as_str()).collect();
+                let mut y: Vec<&str> = b.iter().map(|m| m.name.as_str()).collect();
+                x.sort_unstable();
+                y.sort_unstable();
+                if x != y {
+                    problems.push((
+                        format!(
+                            "the target's modes ({}) and the expert's ({}) differ",
+                            x.join(", "),
+                            y.join(", ")
+                        ),
+                        t.span,
+                    ));
+                }
+            }
+            (Control::Hierarchical { .. }, Control::Single { .. }) => {
+                problems.push((
+                    "a hierarchical target needs a hierarchical expert (with the same modes)"
+                        .into(),
+                    t.span,
+                ));
+            }
+            _ => {}
+        }
+        if !problems.is_empty() {
+            for (m, span) in problems {
+                self.push(Diagnostic::error(Code::TrainMismatch, m).at(file, span, "here"));
+            }
+            return;
+        }
+        self.model.trains.push(Train {
+            target: ti,
+            expert: ei,
+            scenario: si,
+            hidden,
+            hidden_activation: hidden_act,
+            output_activation: output_act,
+            samples,
+            seed,
+            epochs,
+            root: at.loaded.root,
+            origin: at.origin(t.span),
+        });
+    }
+
+    fn activation_word(&mut self, file: FileId, a: &ast::Name) -> Option<Activation> {
+        match a.text.as_str() {
+            "relu" => Some(Activation::Relu),
+            "tanh" => Some(Activation::Tanh),
+            "sigmoid" => Some(Activation::Sigmoid),
+            "linear" => Some(Activation::Linear),
+            _ => {
+                self.push(
+                    Diagnostic::error(
+                        Code::UnknownOption,
+                        format!("unknown activation `{}`", a.text),
+                    )
+                    .at(file, a.span, "not an activation")
+                    .hint("activations: relu, tanh, sigmoid, linear"),
+                );
+                None
+            }
+        }
+    }
+}
+
+/// A time for messages: the shortest decimal of the interval's midpoint.
+fn show(b: Bounds) -> String {
+    let m = if b.is_point() {
+        b.lo
+    } else {
+        (b.lo + b.hi) / 2.0
+    };
+    let s = format!("{m:.9}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}

@@ -1,0 +1,62 @@
+//! The `hnnc` command line: argument parsing and dispatch only; the work is in the library.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use hnnc::driver::{self, Format};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "hnnc",
+    version,
+    about = "Specify and verify neural-network planners"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Human,
+    Json,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and check a spec; print its diagnostics (exit 2 on errors).
+    Check {
+        spec: PathBuf,
+        /// `human` (default) or `json` for tools.
+        #[arg(long, value_enum, default_value = "human")]
+        format: FormatArg,
+    },
+    /// Compile every verify block into a reachability plan (JSON).
+    Plan {
+        spec: PathBuf,
+        /// Write the plan here instead of standard output.
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+        /// How diagnostics are printed.
+        #[arg(long, value_enum, default_value = "human")]
+        format: FormatArg,
+    },
+}
+
+fn format(f: FormatArg) -> Format {
+    match f {
+        FormatArg::Human => Format::Human,
+        FormatArg::Json => Format::Json,
+    }
+}
+
+fn main() -> ExitCode {
+    match Cli::parse().command {
+        Command::Check { spec, format: f } => driver::check(&spec, format(f)),
+        Command::Plan {
+            spec,
+            output,
+            format: f,
+        } => driver::plan(&spec, output.as_deref(), format(f)),
+    }
+}

@@ -1,0 +1,339 @@
+//! The reachability plan: one self-contained, versioned, serialisable description per
+//! `verify` block, holding everything the engine needs without the source.
+//!
+//! Invariant: built only from a model without errors; it re-checks nothing (dimensions
+//! were checked once, by the checker). Networks are named by path and sha256, and
+//! renumbered to the ones this plan's planner uses.
+
+use crate::check::model::{
+    Bounds, Control, Expectation, Expr, LinearConstraint, LinearSet, Method, Model, Origin,
+    Partition, Trigger,
+};
+use crate::check::netfile::{Activation, NetFormat};
+use crate::diag::SourceMap;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The version of the plan schema (`docs/plan.md`).
+pub const PLAN_VERSION: u32 = 1;
+
+/// What `hnnc plan` writes: every verify block of the root file, in source order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanFile {
+    pub format: String,
+    pub version: u32,
+    pub spec: String,
+    pub plans: Vec<ReachPlan>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReachPlan {
+    pub planner: String,
+    pub scenario: String,
+    pub source: SourceRef,
+    pub system: SystemPlan,
+    pub networks: Vec<NetworkPlan>,
+    pub controller: ControllerPlan,
+    #[serde(rename = "scenario_plan")]
+    pub setup: ScenarioPlan,
+    pub settings: Settings,
+}
+
+/// Where something was written: file, 1-based line and column, byte range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SourceRef {
+    pub file: String,
+    pub line: usize,
+    pub column: usize,
+    pub start: usize,
+    pub end: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VarPlan {
+    pub name: String,
+    pub unit: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputPlan {
+    pub name: String,
+    pub unit: Option<String>,
+    /// Saturation bounds applied to the planner's output; `null` for none.
+    pub bounds: Option<Bounds>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamPlan {
+    pub name: String,
+    pub unit: Option<String>,
+    pub range: Bounds,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SystemPlan {
+    pub name: String,
+    pub states: Vec<VarPlan>,
+    pub inputs: Vec<InputPlan>,
+    pub params: Vec<ParamPlan>,
+    /// `flow[i]` is the derivative of `states[i]`.
+    pub flow: Vec<Expr>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkPlan {
+    pub name: String,
+    pub path: String,
+    pub sha256: String,
+    pub format: NetFormat,
+    pub inputs: usize,
+    pub outputs: usize,
+    pub activations: Vec<Activation>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerPlan {
+    /// Control period in seconds (the exact value lies inside).
+    pub period: Bounds,
+    pub control: Control,
+    /// When the behavior layer runs; `null` for a single planner.
+    pub trigger: Option<Trigger>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateAssign {
+    pub state: usize,
+    pub value: Expr,
+}
+
+/// Discrete updates applied at the start of control step `step` (step 0 is the initial
+/// time), before the planner runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UpdatePlan {
+    pub step: usize,
+    pub assign: Vec<StateAssign>,
+    pub source: SourceRef,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetPlan {
+    pub name: String,
+    pub constraints: Vec<LinearConstraint>,
+    pub source: SourceRef,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReachObligation {
+    pub set: SetPlan,
+    /// Every trajectory must be inside `set` at the end of this many control steps.
+    pub step: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowPlan {
+    pub name: String,
+    pub state: usize,
+    pub range: Bounds,
+    pub avoid: SetPlan,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioPlan {
+    /// One interval per state.
+    pub initial: Vec<Bounds>,
+    pub updates: Vec<UpdatePlan>,
+    #[serde(rename = "unsafe")]
+    pub unsafe_sets: Vec<SetPlan>,
+    pub goals: Vec<SetPlan>,
+    pub reach: Vec<ReachObligation>,
+    pub horizon_steps: usize,
+    pub windows: Vec<WindowPlan>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    pub expect: Option<Expectation>,
+    /// `null`: the engine chooses for the network sizes.
+    pub method: Option<Method>,
+    pub partition: Partition,
+    pub samples: Option<u64>,
+    pub time_limit_s: Option<f64>,
+}
+
+/// Plans for every verify block of the root file. The model must be free of errors.
+pub fn build(model: &Model, sources: &SourceMap, spec: &str) -> PlanFile {
+    let plans = model
+        .verifies
+        .iter()
+        .filter(|v| v.root)
+        .map(|v| plan_one(model, sources, v))
+        .collect();
+    PlanFile {
+        format: "hnnc-plan".to_string(),
+        version: PLAN_VERSION,
+        spec: spec.to_string(),
+        plans,
+    }
+}
+
+fn source_ref(sources: &SourceMap, o: Origin) -> SourceRef {
+    let lc = sources.line_col(o.file, o.span.start);
+    SourceRef {
+        file: sources.name(o.file).to_string(),
+        line: lc.line,
+        column: lc.column,
+        start: o.span.start,
+        end: o.span.end,
+    }
+}
+
+fn set_plan(sources: &SourceMap, s: &LinearSet) -> SetPlan {
+    SetPlan {
+        name: s.name.clone(),
+        constraints: s.constraints.clone(),
+        source: source_ref(sources, s.origin),
+    }
+}
+
+fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify) -> ReachPlan {
+    let planner = &model.planners[v.planner];
+    let scenario = &model.scenarios[v.scenario];
+    let sys = &model.systems[planner.system];
+
+    // The networks this planner calls, numbered in order of first use.
+    let mut control = planner.control.clone();
+    let mut order: Vec<usize> = Vec::new();
+    control.visit_nets(&mut |net| {
+        if !order.contains(net) {
+            order.push(*net);
+        }
+    });
+    let renumber: BTreeMap<usize, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(new, old)| (*old, new))
+        .collect();
+    control.visit_nets(&mut |net| *net = renumber.get(net).copied().unwrap_or(*net));
+    let networks = order
+        .iter()
+        .map(|i| {
+            let n = &model.networks[*i];
+            NetworkPlan {
+                name: n.name.clone(),
+                path: n.path.clone(),
+                sha256: n.sha256.clone(),
+                format: n.format,
+                inputs: n.inputs,
+                outputs: n.outputs,
+                activations: n.activations.clone(),
+            }
+        })
+        .collect();
+
+    let unit = |u: Option<crate::check::units::Unit>| u.map(|u| u.to_string());
+    let system = SystemPlan {
+        name: sys.name.clone(),
+        states: sys
+            .states
+            .iter()
+            .map(|s| VarPlan {
+                name: s.name.clone(),
+                unit: unit(s.unit),
+            })
+            .collect(),
+        inputs: sys
+            .inputs
+            .iter()
+            .map(|i| InputPlan {
+                name: i.var.name.clone(),
+                unit: unit(i.var.unit),
+                bounds: i.bounds,
+            })
+            .collect(),
+        params: sys
+            .params
+            .iter()
+            .map(|p| ParamPlan {
+                name: p.var.name.clone(),
+                unit: unit(p.var.unit),
+                range: p.range,
+            })
+            .collect(),
+        flow: sys
+            .flow
+            .iter()
+            .map(|f| f.clone().unwrap_or(Expr::constant(Bounds::point(0.0))))
+            .collect(),
+    };
+    let updates = scenario
+        .updates
+        .iter()
+        .zip(&v.update_steps)
+        .map(|(u, step)| UpdatePlan {
+            step: *step,
+            assign: u
+                .assign
+                .iter()
+                .map(|(s, e)| StateAssign {
+                    state: *s,
+                    value: e.clone(),
+                })
+                .collect(),
+            source: source_ref(sources, u.origin),
+        })
+        .collect();
+    let setup = ScenarioPlan {
+        initial: scenario.initial.clone(),
+        updates,
+        unsafe_sets: scenario
+            .unsafe_sets
+            .iter()
+            .map(|s| set_plan(sources, s))
+            .collect(),
+        goals: scenario
+            .goals
+            .iter()
+            .map(|s| set_plan(sources, s))
+            .collect(),
+        reach: scenario
+            .reach
+            .iter()
+            .zip(&v.reach_steps)
+            .map(|(r, step)| ReachObligation {
+                set: set_plan(sources, &r.set),
+                step: *step,
+            })
+            .collect(),
+        horizon_steps: v.horizon_steps,
+        windows: scenario
+            .windows
+            .iter()
+            .map(|w| WindowPlan {
+                name: w.name.clone(),
+                state: w.state,
+                range: w.range,
+                avoid: set_plan(sources, &w.avoid),
+            })
+            .collect(),
+    };
+    ReachPlan {
+        planner: planner.name.clone(),
+        scenario: scenario.name.clone(),
+        source: source_ref(sources, v.origin),
+        system,
+        networks,
+        controller: ControllerPlan {
+            period: v.period,
+            control,
+            trigger: v.trigger,
+        },
+        setup,
+        settings: Settings {
+            expect: v.expect.clone(),
+            method: v.method,
+            partition: v.partition,
+            samples: v.samples,
+            time_limit_s: v.time_limit_s,
+        },
+    }
+}

@@ -1,0 +1,178 @@
+//! pest's errors in words a user knows: what was expected, what was found, in which item.
+
+use super::parser::Rule;
+use crate::diag::{Code, Diagnostic, FileId, Span};
+use pest::error::{Error, ErrorVariant, InputLocation};
+
+/// One syntax diagnostic for a failed item parse. `text` is the item's text, which
+/// starts at `offset` in the file.
+pub fn syntax_error(
+    file: FileId,
+    text: &str,
+    offset: usize,
+    owner: &str,
+    e: &Error<Rule>,
+) -> Diagnostic {
+    let pos = match e.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    let mut expected: Vec<String> = Vec::new();
+    let mut add = |s: String| {
+        if !expected.contains(&s) {
+            expected.push(s);
+        }
+    };
+    if let Some(attempts) = e.parse_attempts() {
+        for stack in attempts.call_stacks() {
+            if let Some(rule) = stack.deepest.get_rule().or(stack.parent.as_ref()) {
+                if let Some(d) = describe(*rule) {
+                    add(d);
+                }
+            }
+        }
+        for t in attempts.expected_tokens() {
+            let token = t.to_string();
+            if is_punctuation(&token) {
+                add(format!("`{token}`"));
+            }
+        }
+    }
+    if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
+        for r in positives {
+            if let Some(d) = describe(*r) {
+                add(d);
+            }
+        }
+    }
+    let found = found_at(text, pos, owner);
+    let at = Span::new(offset + pos, offset + pos + found.1);
+    let message = if expected.is_empty() {
+        format!("unexpected {}", found.0)
+    } else {
+        format!("expected {}, found {}", or_list(&expected), found.0)
+    };
+    let mut d = Diagnostic::error(Code::Syntax, message).at(file, at, label(&expected));
+    if !owner.is_empty() {
+        d = d.note(format!("while reading `{owner}`"));
+    }
+    d
+}
+
+fn label(expected: &[String]) -> String {
+    match expected.first() {
+        Some(first) if expected.len() == 1 => format!("expected {first}"),
+        Some(_) => "unexpected here".to_string(),
+        None => "here".to_string(),
+    }
+}
+
+/// A user's word for a grammar rule, or `None` for rules that only add noise.
+fn describe(rule: Rule) -> Option<String> {
+    use Rule::*;
+    let s = match rule {
+        ident | reserved_name => "a name",
+        number | quantity => "a number",
+        expr | paren | call | args => "an expression",
+        string | string_body => "a file name in quotes",
+        std_path => "a module name like `std.vehicles`",
+        cmp_op | comparison => "a comparison (`<=`, `<`, `>=`, `>`, `==`)",
+        condition | conj | neg_cond => "a condition",
+        unit | unit_factor | unit_atom | unit_ann => "a unit (`m`, `s`, `kg`, `rad`)",
+        interval => "an interval `[lo, hi]`",
+        import | const_item | system | network | planner | scenario | verify | train => {
+            "an item (`system`, `network`, `planner`, `scenario`, `verify`, `train`, `const`, `import`)"
+        }
+        state_decl => "`state`",
+        input_decl => "`input`",
+        param_decl => "`param`",
+        der_decl => "`der`",
+        every => "`every`",
+        behavior => "`behavior`",
+        trigger => "`trigger`",
+        mode => "`mode`",
+        assign => "an assignment `name = value`",
+        mode_rule => "a rule `mode if condition` or `mode otherwise`",
+        argmax_modes => "`argmax`",
+        rules | constraints | net_options => "`{`",
+        initial => "`initial`",
+        at_update => "`at`",
+        unsafe_set => "`unsafe`",
+        goal_set => "`goal`",
+        reach_set => "`reach`",
+        horizon => "`horizon`",
+        window => "`window`",
+        expect => "`expect`",
+        method => "`method`",
+        partition => "`partition`",
+        samples => "`samples`",
+        time_limit => "`time limit`",
+        train_hidden => "`hidden`",
+        train_output => "`output`",
+        train_seed => "`seed`",
+        train_epochs => "`epochs`",
+        net_format => "`format`",
+        net_activation => "`activation`",
+        init_entry => "a state with `in [lo, hi]` or `= value`",
+        EOI => "the end of the item",
+        _ => return keyword_word(rule).map(|w| format!("`{w}`")),
+    };
+    Some(s.to_string())
+}
+
+fn keyword_word(rule: Rule) -> Option<&'static str> {
+    let name = format!("{rule:?}");
+    let word = name.strip_prefix("k_")?;
+    super::KEYWORD_WORDS.iter().copied().find(|w| *w == word)
+}
+
+/// Punctuation the grammar asked for (`{`, `=`, ...); words come from keyword rules, and
+/// comment openers and character ranges only add noise.
+fn is_punctuation(t: &str) -> bool {
+    !t.is_empty()
+        && t.chars().all(|c| c.is_ascii_punctuation())
+        && !matches!(t, "//" | "/*" | "*/" | ".." | "_")
+}
+
+fn or_list(items: &[String]) -> String {
+    let shown: Vec<&String> = items.iter().take(8).collect();
+    match shown.as_slice() {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [init @ .., last] => {
+            let init: Vec<&str> = init.iter().map(|s| s.as_str()).collect();
+            let more = if items.len() > shown.len() {
+                ", ..."
+            } else {
+                ""
+            };
+            format!("{}{more} or {last}", init.join(", "))
+        }
+    }
+}
+
+/// What stands at `pos`, in words, and its length in bytes.
+fn found_at(text: &str, pos: usize, owner: &str) -> (String, usize) {
+    let rest = text.get(pos..).unwrap_or("");
+    let Some(c) = rest.chars().next() else {
+        return if owner.is_empty() {
+            ("the end of the file".to_string(), 0)
+        } else {
+            (format!("the end of `{owner}`"), 0)
+        };
+    };
+    if c.is_ascii_alphanumeric() || c == '_' || c == '.' {
+        let end = rest
+            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '.'))
+            .unwrap_or(rest.len());
+        return (format!("`{}`", &rest[..end]), end);
+    }
+    if c == '\n' || c == '\r' {
+        return ("the end of the line".to_string(), 0);
+    }
+    let two = rest.get(..2).unwrap_or("");
+    if matches!(two, "<=" | ">=" | "==") {
+        return (format!("`{two}`"), 2);
+    }
+    (format!("`{}`", c.escape_debug()), c.len_utf8())
+}

@@ -1,0 +1,102 @@
+//! Shared helpers for the integration tests: in-memory network files of a given shape.
+#![allow(dead_code)]
+
+use hnnc::check::{self, Checked, DiskFiles, MemFiles, Options};
+use std::path::{Path, PathBuf};
+
+/// The project root (where `Cargo.toml` is).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Options with the project's own stdlib.
+pub fn options() -> Options {
+    Options {
+        stdlib: root().join("stdlib"),
+    }
+}
+
+/// A real hnnc JSON network: `inputs -> 4 (relu) -> outputs (tanh)`, small fixed weights.
+pub fn json_net(inputs: usize, outputs: usize) -> String {
+    let row = |n: usize, k: usize| -> String {
+        let w: Vec<String> = (0..n)
+            .map(|j| format!("{:.3}", 0.1 * ((j + k) % 5) as f64 - 0.2))
+            .collect();
+        format!("[{}]", w.join(", "))
+    };
+    let hidden: Vec<String> = (0..4).map(|k| row(inputs, k)).collect();
+    let out: Vec<String> = (0..outputs).map(|k| row(4, k)).collect();
+    format!(
+        r#"{{"format": "hnnc-network", "version": 1, "inputs": {inputs},
+  "layers": [
+    {{"weights": [{}], "bias": [{}], "activation": "relu"}},
+    {{"weights": [{}], "bias": [{}], "activation": "tanh"}}
+  ]}}"#,
+        hidden.join(", "),
+        ["0.0"; 4].join(", "),
+        out.join(", "),
+        vec!["0.0"; outputs].join(", ")
+    )
+}
+
+/// A POLAR text network `inputs -> 3 (ReLU) -> 1 (tanh)` with offset 0 and scale 1.
+pub fn polar_net(inputs: usize) -> String {
+    let mut lines = vec![
+        inputs.to_string(),
+        "1".into(),
+        "1".into(),
+        "3".into(),
+        "ReLU".into(),
+        "tanh".into(),
+    ];
+    for k in 0..3 {
+        for j in 0..inputs {
+            lines.push(format!("{}", 0.1 * (j + k) as f64));
+        }
+        lines.push("0".into());
+    }
+    lines.extend([
+        "0.5".to_string(),
+        "-0.5".into(),
+        "0.25".into(),
+        "0".into(),
+        "0".into(),
+        "1".into(),
+    ]);
+    lines.join("\n") + "\n"
+}
+
+/// Checks `spec` (relative to the project root) with the given in-memory files beside the
+/// disk; paths of `nets` are relative to the spec's folder.
+pub fn check_with(spec: &str, nets: &[(&str, String)]) -> Checked {
+    let disk = DiskFiles;
+    let mut files = MemFiles::over(&disk);
+    let spec = root().join(spec);
+    let dir = spec.parent().map(Path::to_path_buf).unwrap_or_default();
+    for (p, content) in nets {
+        files.insert(dir.join(p), content.clone());
+    }
+    check::check_file(&spec, &files, &options())
+}
+
+/// The networks of the language reference's examples, at the arity their calls need.
+pub fn reference_nets() -> Vec<(&'static str, String)> {
+    vec![
+        ("nets/left_turn/single.json", json_net(4, 1)),
+        ("nets/left_turn/behavior.json", json_net(4, 1)),
+        ("nets/left_turn/stop.json", json_net(4, 1)),
+        ("nets/left_turn/yield.json", json_net(4, 1)),
+        ("nets/left_turn/proceed.json", json_net(4, 1)),
+        ("nets/merge/behavior.json", json_net(3, 1)),
+        ("nets/merge/yield.json", json_net(3, 1)),
+        ("nets/merge/proceed.json", json_net(3, 1)),
+        ("nets/merge/single.json", json_net(3, 1)),
+        ("nets/nn_1_relu", polar_net(2)),
+    ]
+}
+
+/// Rendered diagnostics without colour, with the project root made relative.
+pub fn rendered(c: &Checked) -> String {
+    let text = hnnc::diag::render_terminal(&c.sources, &c.diagnostics, false);
+    text.replace(&format!("{}/", root().display()), "")
+}
