@@ -79,6 +79,11 @@ pub fn check_file(path: &Path, files: &dyn Files, options: &Options) -> Checked 
         model: Model::default(),
         consts: HashMap::new(),
         net_files: HashMap::new(),
+        broken: loader
+            .loaded
+            .iter()
+            .flat_map(|l| l.module.broken.iter().cloned())
+            .collect(),
     };
     checker.run();
     let mut diagnostics = checker.diags;
@@ -108,6 +113,8 @@ pub(crate) struct Checker<'a> {
     consts: HashMap<String, names::ConstState>,
     /// Network files already read, by resolved path.
     net_files: HashMap<PathBuf, network::NetRead>,
+    /// Names of items that did not parse (already reported): never "unknown".
+    broken: std::collections::HashSet<String>,
 }
 
 /// One item with the file it came from.

@@ -168,6 +168,9 @@ impl Checker<'_> {
         what: &str,
         candidates: &[&str],
     ) {
+        if self.broken.contains(name) {
+            return;
+        }
         let mut d = Diagnostic::error(Code::UnknownName, format!("unknown {what} `{name}`")).at(
             file,
             span,

@@ -45,6 +45,10 @@ pub fn syntax_error(
             }
         }
     }
+    // "an expression" says it all: drop what it is made of.
+    if expected.iter().any(|e| e == "an expression") {
+        expected.retain(|e| !matches!(e.as_str(), "a name" | "a number" | "`(`" | "`-`" | "`.`"));
+    }
     let found = found_at(text, pos, owner);
     let at = Span::new(offset + pos, offset + pos + found.1);
     let message = if expected.is_empty() {

@@ -85,6 +85,8 @@ pub struct Module {
     pub items: Vec<Item>,
     pub docs: Vec<DocComment>,
     pub diagnostics: Vec<Diagnostic>,
+    /// Names of items that failed to parse: the checker does not call them unknown.
+    pub broken: Vec<String>,
 }
 
 impl Module {
@@ -143,6 +145,7 @@ pub fn parse_source(file: FileId, bytes: &[u8]) -> (String, Module) {
                 items: Vec::new(),
                 docs: Vec::new(),
                 diagnostics,
+                broken: Vec::new(),
             },
         );
     }
@@ -160,6 +163,7 @@ pub fn parse_source(file: FileId, bytes: &[u8]) -> (String, Module) {
                 items: Vec::new(),
                 docs: Vec::new(),
                 diagnostics,
+                broken: Vec::new(),
             },
         );
     }
@@ -180,6 +184,7 @@ pub fn parse_source(file: FileId, bytes: &[u8]) -> (String, Module) {
                     items: Vec::new(),
                     docs: Vec::new(),
                     diagnostics,
+                    broken: Vec::new(),
                 },
             );
         }
@@ -193,12 +198,17 @@ pub fn parse_text(file: FileId, text: &str) -> Module {
     let split = split::split(file, text);
     let mut diagnostics = split.diagnostics;
     let mut items = Vec::new();
-    for chunk in split.chunks.iter().filter(|c| !c.skip) {
+    let mut broken = Vec::new();
+    for chunk in &split.chunks {
         let body = &text[chunk.span.start..chunk.span.end];
-        if let Some(item) =
+        let parsed = if chunk.skip {
+            None
+        } else {
             parser::parse_item(file, body, chunk.span.start, &chunk.owner, &mut diagnostics)
-        {
-            items.push(item);
+        };
+        match parsed {
+            Some(item) => items.push(item),
+            None => broken.extend(chunk.owner.split_whitespace().nth(1).map(str::to_string)),
         }
     }
     diagnostics.sort_by_key(|d| d.primary.as_ref().map(|l| l.span.start));
@@ -207,5 +217,6 @@ pub fn parse_text(file: FileId, text: &str) -> Module {
         items,
         docs: split.docs,
         diagnostics,
+        broken,
     }
 }

@@ -81,6 +81,8 @@ pub fn split(file: FileId, text: &str) -> Split {
         let mut skip = bad;
         if let Some(open) = stack.last() {
             let closer = closer_of(open.delim);
+            // Point just after the item's last text, not at the next item.
+            let end = start + text[start..end].trim_end().len();
             out.diagnostics.push(
                 Diagnostic::error(
                     Code::Unclosed,

@@ -1,0 +1,147 @@
+//! The command line as users and tools see it: exit codes, JSON diagnostics, plans, the
+//! standard library and its override.
+
+mod common;
+
+use std::process::{Command, Output};
+
+fn hnnc(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hnnc"));
+    cmd.args(args).current_dir(common::root());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    match cmd.output() {
+        Ok(o) => o,
+        Err(e) => panic!("cannot run hnnc: {e}"),
+    }
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hnnc-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::create_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn the_shipped_example_checks_and_plans() {
+    let out = hnnc(&["check", "specs/examples/cart.hnn"], &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = temp_dir("plan");
+    let plan_path = dir.join("plan.json");
+    let out = hnnc(
+        &[
+            "plan",
+            "specs/examples/cart.hnn",
+            "-o",
+            &plan_path.display().to_string(),
+        ],
+        &[],
+    );
+    assert_eq!(out.status.code(), Some(0));
+    let text = std::fs::read_to_string(&plan_path).unwrap_or_default();
+    let plan: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(plan["format"], "hnnc-plan");
+    assert_eq!(plan["plans"][0]["scenario_plan"]["horizon_steps"], 50);
+    assert_eq!(plan["plans"][0]["scenario_plan"]["reach"][0]["step"], 50);
+    assert_eq!(plan["plans"][0]["networks"][0]["inputs"], 2);
+    let sha = plan["plans"][0]["networks"][0]["sha256"]
+        .as_str()
+        .unwrap_or_default();
+    assert_eq!(sha.len(), 64);
+    // The plan reads back into the typed schema.
+    let typed: Result<hnnc::plan::PlanFile, _> = serde_json::from_str(&text);
+    assert!(typed.is_ok(), "{typed:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn errors_exit_2_and_json_lists_them() {
+    let dir = temp_dir("json");
+    let spec = dir.join("bad.hnn");
+    std::fs::write(&spec, "system S {\n    state x: m\n    der x = y\n}\n").unwrap_or_default();
+    let out = hnnc(
+        &["check", &spec.display().to_string(), "--format", "json"],
+        &[],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    assert_eq!(doc["format"], "hnnc-diagnostics");
+    assert_eq!(doc["errors"], 1);
+    let d = &doc["diagnostics"][0];
+    assert_eq!(d["code"], "E0101");
+    assert_eq!(d["primary"]["start_pos"]["line"], 3);
+    assert_eq!(d["primary"]["start_pos"]["column"], 13);
+    let human = hnnc(&["check", &spec.display().to_string()], &[]);
+    let stderr = String::from_utf8_lossy(&human.stderr);
+    assert!(
+        stderr.contains("error[E0101]: unknown name `y`"),
+        "{stderr}"
+    );
+    let plan = hnnc(&["plan", &spec.display().to_string()], &[]);
+    assert_eq!(plan.status.code(), Some(2));
+    assert!(plan.stdout.is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn hnn_stdlib_overrides_the_standard_library() {
+    let dir = temp_dir("stdlib");
+    std::fs::write(
+        dir.join("plants.hnn"),
+        "system Point { state x; input u in [-1, 1]; der x = u }\n",
+    )
+    .unwrap_or_default();
+    let spec = dir.join("uses.hnn");
+    std::fs::write(
+        &spec,
+        "import std.plants\nscenario S for Point { initial { x = 0 }; horizon 1 s }\n",
+    )
+    .unwrap_or_default();
+    let spec_s = spec.display().to_string();
+    let dir_s = dir.display().to_string();
+    assert_eq!(
+        hnnc(&["check", &spec_s], &[("HNN_STDLIB", &dir_s)])
+            .status
+            .code(),
+        Some(0)
+    );
+    let without = hnnc(&["check", &spec_s], &[]);
+    assert_eq!(without.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&without.stderr).contains("E0104"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_standard_vehicles_check() {
+    let dir = temp_dir("vehicles");
+    let spec = dir.join("unicycle.hnn");
+    std::fs::write(
+        &spec,
+        "import std.vehicles\n\
+         planner Circle for Unicycle { every 0.1 s; speed = 2; omega = 0.5 }\n\
+         scenario Start for Unicycle {\n  initial { px = 0; py = 0; theta in [-0.1, 0.1] }\n  unsafe wall { py >= 5 }\n  horizon 2 s\n}\n\
+         verify Circle on Start { expect safe }\n",
+    )
+    .unwrap_or_default();
+    let out = hnnc(&["check", &spec.display().to_string()], &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(hnnc(&["check"], &[]).status.code(), Some(2));
+    assert_eq!(hnnc(&["frobnicate"], &[]).status.code(), Some(2));
+}
