@@ -100,7 +100,10 @@ fn highway_merging_means_what_it_says() {
 fn reach_benchmark_means_what_it_says() {
     let c = checked("reach_benchmark");
     let m = &c.model;
-    assert_eq!(m.systems[0].params[0].range.lo, 0.95f64.next_down());
+    // 0.95 is not a double: the range is the double below it and the next one up... of
+    // 1.05, each bound one ulp outside the nearest double at most.
+    let k = m.systems[0].params[0].range;
+    assert!(k.lo <= 0.95 && k.lo >= 0.95f64.next_down() && k.hi >= 1.05 && k.hi <= 1.05f64.next_up());
     assert_eq!(m.verifies[0].reach_steps, [35]);
     assert_eq!(m.verifies[0].horizon_steps, 35);
 }

@@ -39,28 +39,34 @@ fn widen(lo: f64, hi: f64, ulps: u32) -> Bounds {
     Bounds { lo, hi }
 }
 
-/// The tightest interval holding the exact value of decimal literal `text`, whose
-/// round-to-nearest value is `value`: the point itself when it is exact, else one ulp
-/// each way.
+/// The tightest interval holding the exact value of decimal literal `text` (unsigned, as
+/// the grammar reads it), whose round-to-nearest value is `value`: the point itself when
+/// it is exact, else `value` and its neighbour on the side of the exact decimal.
 pub fn decimal(text: &str, value: f64) -> Bounds {
-    if decimal_is_exact(text, value) {
-        Bounds::point(value)
-    } else {
-        widen(value, value, 1)
+    let (Some(exact), Some(binary)) = (normalise(text), normalise(&format!("{:.800e}", value.abs()))) else {
+        return widen(value, value, 1);
+    };
+    match compare(&exact, &binary) {
+        std::cmp::Ordering::Equal => Bounds::point(value),
+        std::cmp::Ordering::Greater => Bounds { lo: value, hi: up(value) },
+        std::cmp::Ordering::Less => Bounds { lo: down(value), hi: value },
     }
 }
 
-/// Whether the decimal `text` equals the binary `value` exactly.
-fn decimal_is_exact(text: &str, value: f64) -> bool {
-    let Some(a) = normalise(text) else {
-        return false;
-    };
-    // A finite f64 has an exact decimal expansion of at most 767 significant digits.
-    let exact = format!("{:.800e}", value.abs());
-    let Some(b) = normalise(&exact) else {
-        return false;
-    };
-    a == b
+/// Orders two non-negative normalised decimals.
+fn compare(a: &(String, i64), b: &(String, i64)) -> std::cmp::Ordering {
+    match (a.0.is_empty(), b.0.is_empty()) {
+        (true, true) => return std::cmp::Ordering::Equal,
+        (true, false) => return std::cmp::Ordering::Less,
+        (false, true) => return std::cmp::Ordering::Greater,
+        _ => {}
+    }
+    // Leading digits are non-zero, so the exponent decides first, then the digits.
+    a.1.cmp(&b.1).then_with(|| {
+        let n = a.0.len().max(b.0.len());
+        let pad = |s: &str| format!("{s:0<n$}");
+        pad(&a.0).cmp(&pad(&b.0))
+    })
 }
 
 /// `(significant digits, exponent of the first digit)` of a decimal, zeros trimmed.
@@ -282,15 +288,13 @@ mod tests {
     }
 
     #[test]
-    fn inexact_decimals_are_enclosed() {
-        for (t, v) in [
-            ("0.1", 0.1),
-            ("64.35", 64.35),
-            ("1e-3", 1e-3),
-            ("19.75e-1", 1.975),
-        ] {
+    fn inexact_decimals_are_enclosed_by_one_ulp() {
+        // 0.1 rounds up to 0.1000000000000000055..., 0.3 down to 0.2999999999999999888...
+        assert_eq!(decimal("0.1", 0.1), Bounds { lo: 0.1f64.next_down(), hi: 0.1 });
+        assert_eq!(decimal("0.3", 0.3), Bounds { lo: 0.3, hi: 0.3f64.next_up() });
+        for (t, v) in [("64.35", 64.35), ("1e-3", 1e-3), ("19.75e-1", 1.975), ("0.33", 0.33)] {
             let b = decimal(t, v);
-            assert!(b.lo < v && v < b.hi, "{t}");
+            assert!(b.hi == b.lo.next_up() && (b.lo == v || b.hi == v), "{t}");
         }
     }
 
