@@ -11,8 +11,6 @@ use std::fmt;
 mod json;
 mod onnx;
 mod polar;
-#[cfg(test)]
-mod tests;
 
 /// Files larger than this (256 MiB) are rejected before they are parsed.
 pub const MAX_FILE_BYTES: usize = 256 << 20;

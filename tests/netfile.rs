@@ -1,7 +1,7 @@
 //! Tests on the peer networks (read in place from `../shared/peers`, skipped when absent),
 //! independent output checks, malformed inputs and a deterministic no-panic fuzz loop.
 
-use super::{format_from_path, read_network, Activation, NetFile, NetFormat, ReachnnActivation};
+use hnnc::check::netfile::{format_from_path, read_network, Activation, NetFile, NetFormat, ReachnnActivation};
 use std::path::PathBuf;
 
 use Activation::{Linear as L, Relu as R, Sigmoid as S, Tanh as T};
@@ -465,7 +465,7 @@ fn empty_oversized_and_garbage_in_every_format() {
         let e = read_network(b"\xde\xad\xbe\xef\x00\x01\x02garbage\xff", f, act).unwrap_err();
         assert!(!e.message.is_empty(), "{f:?}");
     }
-    let big = vec![b' '; super::MAX_FILE_BYTES + 1];
+    let big = vec![b' '; hnnc::check::netfile::MAX_FILE_BYTES + 1];
     let e = read_network(&big, NetFormat::Polar, None).unwrap_err();
     assert!(e.message.contains("256 MiB"), "{e}");
 }
