@@ -87,3 +87,69 @@ pub fn plan(spec: &Path, out: Option<&Path>, format: Format) -> ExitCode {
     }
     ExitCode::SUCCESS
 }
+
+/// `hnnc net FILE [--format F] [--activation A] [--eval x1,x2,...]`: a network file's
+/// architecture, or (with `--eval`) its outputs at a point, one per line, in the shortest
+/// form that reads back to the same `f64`.
+pub fn net(file: &Path, format: Option<&str>, activation: Option<&str>, eval: Option<&str>) -> ExitCode {
+    use crate::check::netfile::{self, NetFormat, ReachnnActivation};
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_SPEC_ERRORS)
+    };
+    let format = match format {
+        None => netfile::format_from_path(&file.display().to_string()),
+        Some("json") => NetFormat::Json,
+        Some("polar") => NetFormat::Polar,
+        Some("reachnn") => NetFormat::Reachnn,
+        Some("onnx") => NetFormat::Onnx,
+        Some(other) => return fail(format!("unknown format `{other}` (json, polar, reachnn, onnx)")),
+    };
+    let act = match activation.map(|a| (a, ReachnnActivation::from_word(a))) {
+        None => None,
+        Some((_, Some(a))) => Some(a),
+        Some((a, None)) => return fail(format!("unknown activation `{a}` (relu, tanh, sigmoid, linear, or e.g. relu_tanh)")),
+    };
+    let bytes = match crate::check::Files::read(&DiskFiles, file) {
+        Ok(b) => b,
+        Err(e) => return fail(format!("[E0401] cannot read `{}`: {e}", file.display())),
+    };
+    let parsed = match netfile::read_network(&bytes, format, act) {
+        Ok(n) => n,
+        Err(e) => return fail(format!("[E0402] `{}`: {e}", file.display())),
+    };
+    let network = crate::nn::Network::from(&parsed);
+    let mut out = std::io::stdout().lock();
+    match eval {
+        Some(list) => {
+            let point: Result<Vec<f64>, _> = list.split(',').map(|s| s.trim().parse::<f64>()).collect();
+            let point = match point {
+                Ok(p) if p.iter().all(|v| v.is_finite()) => p,
+                _ => return fail(format!("--eval takes finite numbers separated by commas, got `{list}`")),
+            };
+            if point.len() != network.inputs {
+                return fail(format!("the network has {} inputs; --eval gave {}", network.inputs, point.len()));
+            }
+            for y in network.eval(&point) {
+                let _ = writeln!(out, "{y:?}");
+            }
+        }
+        None => {
+            let _ = writeln!(out, "network: {} ({})", file.display(), format!("{:?}", parsed.format).to_lowercase());
+            let _ = writeln!(out, "inputs: {}", network.inputs);
+            let mut width = network.inputs;
+            for (k, l) in network.layers.iter().enumerate() {
+                let act = format!("{:?}", l.activation).to_lowercase();
+                let _ = writeln!(out, "layer {}: {width} -> {}, {act}", k + 1, l.rows);
+                width = l.rows;
+            }
+            let _ = writeln!(out, "outputs: {}", network.outputs());
+            let _ = writeln!(out, "input offset: {:?}", network.input_offset);
+            let _ = writeln!(out, "input scale: {:?}", network.input_scale);
+            let _ = writeln!(out, "output offset: {:?}", network.output_offset);
+            let _ = writeln!(out, "output scale: {:?}", network.output_scale);
+            let _ = writeln!(out, "lipschitz bound (inf-norm, sound): {:?}", crate::nn::lipschitz_bound(&network));
+        }
+    }
+    ExitCode::SUCCESS
+}

@@ -10,3 +10,4 @@ pub mod diag;
 pub mod driver;
 pub mod plan;
 pub mod syntax;
+pub mod nn;

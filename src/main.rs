@@ -41,6 +41,19 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: FormatArg,
     },
+    /// Show a network file's architecture, or its outputs at a point with `--eval`.
+    Net {
+        file: PathBuf,
+        /// json, polar, reachnn or onnx (default: from the extension).
+        #[arg(long)]
+        format: Option<String>,
+        /// For the ReachNN format: relu, tanh, sigmoid, linear, or hidden_output like relu_tanh.
+        #[arg(long)]
+        activation: Option<String>,
+        /// Comma-separated input point, e.g. `--eval 0.8,0.5`.
+        #[arg(long, allow_hyphen_values = true)]
+        eval: Option<String>,
+    },
 }
 
 fn format(f: FormatArg) -> Format {
@@ -58,5 +71,8 @@ fn main() -> ExitCode {
             output,
             format: f,
         } => driver::plan(&spec, output.as_deref(), format(f)),
+        Command::Net { file, format, activation, eval } => {
+            driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())
+        }
     }
 }

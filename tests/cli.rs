@@ -145,3 +145,53 @@ fn usage_errors_exit_2() {
     assert_eq!(hnnc(&["check"], &[]).status.code(), Some(2));
     assert_eq!(hnnc(&["frobnicate"], &[]).status.code(), Some(2));
 }
+
+#[test]
+fn net_shows_and_evaluates_a_network() {
+    let out = hnnc(&["net", "specs/examples/nets/saturated_feedback.json"], &[]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(text.contains("layer 1: 2 -> 2, relu") && text.contains("layer 2: 2 -> 1, linear"), "{text}");
+    // sat(-x - 1.5 v) at x = -0.2, v = 0.1 is 0.05; at x = 3 it saturates to -1.
+    let eval = |p: &str| -> f64 {
+        let o = hnnc(&["net", "specs/examples/nets/saturated_feedback.json", "--eval", p], &[]);
+        String::from_utf8_lossy(&o.stdout).trim().parse().unwrap_or(f64::NAN)
+    };
+    assert!((eval("-0.2,0.1") - 0.05).abs() < 1e-12);
+    assert_eq!(eval("3,0"), -1.0);
+    assert_eq!(hnnc(&["net", "specs/examples/nets/saturated_feedback.json", "--eval", "1"], &[]).status.code(), Some(2));
+    assert_eq!(hnnc(&["net", "no/such.json"], &[]).status.code(), Some(2));
+}
+
+#[test]
+fn net_evaluates_a_peer_polar_network_like_an_independent_reading() {
+    let path = common::root().join("../shared/peers/reachnn_benchmarks/nn_1_relu");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("skipped: {} is absent", path.display());
+        return;
+    };
+    // Independent reading of the POLAR layout: 2 inputs, 1 output, hidden 20, 20, all ReLU,
+    // weights interleaved with biases per neuron, then offset and scale.
+    let nums: Vec<&str> = text.split_whitespace().collect();
+    let mut k = 3 + 2 + 3;
+    let mut x = vec![0.85, 0.55];
+    for (rows, relu) in [(20, true), (20, true), (1, true)] {
+        let mut next = Vec::new();
+        for _ in 0..rows {
+            let mut z = 0.0;
+            for xi in &x {
+                z += nums[k].parse::<f64>().unwrap_or(f64::NAN) * xi;
+                k += 1;
+            }
+            z += nums[k].parse::<f64>().unwrap_or(f64::NAN);
+            k += 1;
+            next.push(if relu { z.max(0.0) } else { z });
+        }
+        x = next;
+    }
+    let (offset, scale): (f64, f64) = (nums[k].parse().unwrap_or(f64::NAN), nums[k + 1].parse().unwrap_or(f64::NAN));
+    let want = scale * (x[0] - offset);
+    let o = hnnc(&["net", &path.display().to_string(), "--eval", "0.85,0.55"], &[]);
+    let got: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap_or(f64::NAN);
+    assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "{got} vs {want}");
+}

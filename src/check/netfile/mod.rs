@@ -202,6 +202,29 @@ pub struct ReachnnActivation {
     pub output: Activation,
 }
 
+impl Activation {
+    /// `relu`, `tanh`, `sigmoid` or `linear`.
+    pub fn from_word(w: &str) -> Option<Activation> {
+        Some(match w {
+            "relu" => Activation::Relu,
+            "tanh" => Activation::Tanh,
+            "sigmoid" => Activation::Sigmoid,
+            "linear" => Activation::Linear,
+            _ => return None,
+        })
+    }
+}
+
+impl ReachnnActivation {
+    /// One activation for every layer (`relu`), or `hidden_output` (`relu_tanh`).
+    pub fn from_word(w: &str) -> Option<ReachnnActivation> {
+        match w.split_once('_') {
+            Some((h, o)) => Some(ReachnnActivation { hidden: Activation::from_word(h)?, output: Activation::from_word(o)? }),
+            None => Activation::from_word(w).map(|a| ReachnnActivation { hidden: a, output: a }),
+        }
+    }
+}
+
 /// Reads and validates a whole network file in the given format.
 ///
 /// `reachnn` is used only by [`NetFormat::Reachnn`] (where it is required); the other
