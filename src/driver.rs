@@ -153,3 +153,14 @@ pub fn net(file: &Path, format: Option<&str>, activation: Option<&str>, eval: Op
     }
     ExitCode::SUCCESS
 }
+
+/// `hnnc lsp`: the language server on stdio; exit 0 after `exit`, 1 on a protocol error.
+pub fn lsp() -> ExitCode {
+    match crate::lsp::run_stdio() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hnnc lsp: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

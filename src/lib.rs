@@ -11,3 +11,4 @@ pub mod driver;
 pub mod plan;
 pub mod syntax;
 pub mod nn;
+pub mod lsp;

@@ -41,6 +41,8 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: FormatArg,
     },
+    /// Language server on standard input and output (for editors).
+    Lsp,
     /// Show a network file's architecture, or its outputs at a point with `--eval`.
     Net {
         file: PathBuf,
@@ -71,6 +73,7 @@ fn main() -> ExitCode {
             output,
             format: f,
         } => driver::plan(&spec, output.as_deref(), format(f)),
+        Command::Lsp => driver::lsp(),
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())
         }

@@ -61,6 +61,11 @@ impl SourceMap {
         FileId(self.files.add(name, text.into()))
     }
 
+    /// Every file, in the order they were added.
+    pub fn ids(&self) -> impl Iterator<Item = FileId> {
+        (0..self.names.len()).map(FileId)
+    }
+
     pub fn name(&self, file: FileId) -> &str {
         self.names
             .get(file.0)
