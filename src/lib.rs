@@ -8,7 +8,8 @@
 pub mod check;
 pub mod diag;
 pub mod driver;
+pub mod lsp;
+pub mod nn;
+pub mod numeric;
 pub mod plan;
 pub mod syntax;
-pub mod nn;
-pub mod lsp;

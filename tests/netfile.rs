@@ -1,7 +1,9 @@
 //! Tests on the peer networks (read in place from `../shared/peers`, skipped when absent),
 //! independent output checks, malformed inputs and a deterministic no-panic fuzz loop.
 
-use hnnc::check::netfile::{format_from_path, read_network, Activation, NetFile, NetFormat, ReachnnActivation};
+#![allow(clippy::disallowed_methods)] // plain reference forward passes
+
+use hnnc::check::netfile::{Activation, NetFile, NetFormat, ReachnnActivation, format_from_path, read_network};
 use std::path::PathBuf;
 
 use Activation::{Linear as L, Relu as R, Sigmoid as S, Tanh as T};
@@ -34,9 +36,7 @@ fn acts(net: &NetFile) -> Vec<Activation> {
 /// Deterministic test points in [-1, 1]^n.
 fn points(n: usize, count: usize) -> Vec<Vec<f64>> {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    (0..count)
-        .map(|_| (0..n).map(|_| rng.unit() * 2.0 - 1.0).collect())
-        .collect()
+    (0..count).map(|_| (0..n).map(|_| rng.unit() * 2.0 - 1.0).collect()).collect()
 }
 
 struct Rng(u64);
@@ -132,11 +132,7 @@ fn reachnn_benchmarks_match_the_table() {
             let mut want = vec![act4[0]; hid.len()];
             want.push(act4[3]);
             assert_eq!(acts(&net), want, "{rel}");
-            assert_eq!(
-                (net.output_offset[0], net.output_scale[0]),
-                (offset, scale),
-                "{rel}"
-            );
+            assert_eq!((net.output_offset[0], net.output_scale[0]), (offset, scale), "{rel}");
             count += 1;
         }
     }
@@ -148,81 +144,19 @@ fn arch_comp_polar_and_mountain_car_match_the_table() {
     let Some(dir) = peers() else { return };
     let r5 = [R, R, R, R, R, L];
     let mut table: Vec<Arch> = vec![
-        (
-            "ACC/ACC_controller_relu.polar".into(),
-            5,
-            vec![20; 5],
-            r5.to_vec(),
-            1,
-        ),
-        (
-            "ACC/ACC_controller_tanh.polar".into(),
-            5,
-            vec![20; 3],
-            vec![T, T, T, L],
-            1,
-        ),
-        (
-            "InvertedPendulum/InvertedPendulum_controller.polar".into(),
-            2,
-            vec![25, 25],
-            vec![R, R, L],
-            1,
-        ),
-        (
-            "TORA/TORA_ReLU_controller.polar".into(),
-            4,
-            vec![100; 3],
-            vec![R; 4],
-            1,
-        ),
-        (
-            "TORA/TORA_ReLUtanh_controller.polar".into(),
-            4,
-            vec![20; 3],
-            vec![R, R, R, T],
-            1,
-        ),
-        (
-            "TORA/TORA_sigmoid_controller.polar".into(),
-            4,
-            vec![20; 3],
-            vec![S; 4],
-            1,
-        ),
-        (
-            "Unicycle/Unicycle_controller.polar".into(),
-            4,
-            vec![500],
-            vec![R, R],
-            2,
-        ),
-        (
-            "AttitudeControl/AttitudeControl_controller.polar".into(),
-            6,
-            vec![64; 3],
-            vec![S, S, S, L],
-            3,
-        ),
-        (
-            "Quadrotor/Quadrotor_controller.polar".into(),
-            12,
-            vec![64; 3],
-            vec![S, S, S, L],
-            3,
-        ),
-        (
-            "Airplane/Airplane_controller.polar".into(),
-            12,
-            vec![100, 100, 20],
-            vec![R, R, R, L],
-            6,
-        ),
+        ("ACC/ACC_controller_relu.polar".into(), 5, vec![20; 5], r5.to_vec(), 1),
+        ("ACC/ACC_controller_tanh.polar".into(), 5, vec![20; 3], vec![T, T, T, L], 1),
+        ("InvertedPendulum/InvertedPendulum_controller.polar".into(), 2, vec![25, 25], vec![R, R, L], 1),
+        ("TORA/TORA_ReLU_controller.polar".into(), 4, vec![100; 3], vec![R; 4], 1),
+        ("TORA/TORA_ReLUtanh_controller.polar".into(), 4, vec![20; 3], vec![R, R, R, T], 1),
+        ("TORA/TORA_sigmoid_controller.polar".into(), 4, vec![20; 3], vec![S; 4], 1),
+        ("Unicycle/Unicycle_controller.polar".into(), 4, vec![500], vec![R, R], 2),
+        ("AttitudeControl/AttitudeControl_controller.polar".into(), 6, vec![64; 3], vec![S, S, S, L], 3),
+        ("Quadrotor/Quadrotor_controller.polar".into(), 12, vec![64; 3], vec![S, S, S, L], 3),
+        ("Airplane/Airplane_controller.polar".into(), 12, vec![100, 100, 20], vec![R, R, R, L], 6),
     ];
     for robust in ["less", "more"] {
-        let f = format!(
-            "InvertedTwoLinkPendulum/InvertedTwoLinkPendulum_controller_{robust}_robust.polar"
-        );
+        let f = format!("InvertedTwoLinkPendulum/InvertedTwoLinkPendulum_controller_{robust}_robust.polar");
         table.push((f, 4, vec![25, 25], vec![R, R, L], 2));
     }
     for k in 1..=9 {
@@ -233,20 +167,13 @@ fn arch_comp_polar_and_mountain_car_match_the_table() {
     for (rel, n_in, hid, act, n_out) in table {
         let rel = format!("arch_comp_polar/{rel}");
         let net = load(&dir, &rel, format_from_path(&rel));
-        assert_eq!(
-            (net.inputs, hidden(&net), acts(&net), net.outputs()),
-            (n_in, hid, act, n_out),
-            "{rel}"
-        );
+        assert_eq!((net.inputs, hidden(&net), acts(&net), net.outputs()), (n_in, hid, act, n_out), "{rel}");
         assert!(net.output_offset.iter().all(|&o| o == 0.0), "{rel}");
         assert!(net.output_scale.iter().all(|&s| s == 1.0), "{rel}");
     }
     assert_eq!(files, 21);
     let net = load(&dir, "mountain_car/nn_sig16x16", NetFormat::Polar);
-    assert_eq!(
-        (net.inputs, hidden(&net), acts(&net), net.outputs()),
-        (2, vec![16, 16], vec![S, S, T], 1)
-    );
+    assert_eq!((net.inputs, hidden(&net), acts(&net), net.outputs()), (2, vec![16, 16], vec![S, S, T], 1));
     assert_eq!((net.output_offset[0], net.output_scale[0]), (0.0, 1.0));
 }
 
@@ -258,10 +185,7 @@ fn raw_polar_eval(text: &str, x: &[f64]) -> Vec<f64> {
     let mut sizes: Vec<usize> = (0..h).map(|k| int(3 + k)).collect();
     sizes.insert(0, n_in);
     sizes.push(n_out);
-    let words: Vec<String> = toks[3 + h..4 + 2 * h]
-        .iter()
-        .map(|w| w.to_lowercase())
-        .collect();
+    let words: Vec<String> = toks[3 + h..4 + 2 * h].iter().map(|w| w.to_lowercase()).collect();
     let mut p = 4 + 2 * h;
     let mut num = || {
         p += 1;
@@ -307,10 +231,7 @@ fn polar_eval_matches_an_independent_reading() {
             let (got, want) = (net.eval(&x), raw_polar_eval(&text, &x));
             assert_eq!(got.len(), want.len());
             for (g, w) in got.iter().zip(&want) {
-                assert!(
-                    (g - w).abs() <= 1e-12 * (1.0 + w.abs()),
-                    "{rel} at {x:?}: {g} vs {w}"
-                );
+                assert!((g - w).abs() <= 1e-12 * (1.0 + w.abs()), "{rel} at {x:?}: {g} vs {w}");
             }
         }
     }
@@ -323,21 +244,9 @@ fn tora_sigmoid_matches_the_published_values() {
     let Some(dir) = peers() else { return };
     let x = [-0.76, -0.44, 0.525, -0.29];
     let polar = load(&dir, "reachnn_benchmarks/nn_6_sigmoid", NetFormat::Polar);
-    assert!(
-        (polar.eval(&x)[0] - -0.844).abs() < 5e-4,
-        "{:?}",
-        polar.eval(&x)
-    );
-    let clr = load(
-        &dir,
-        "arch_comp_polar/TORA/TORA_sigmoid_controller.polar",
-        NetFormat::Polar,
-    );
-    assert!(
-        (11.0 * clr.eval(&x)[0] - 5.078).abs() < 5e-4,
-        "{:?}",
-        clr.eval(&x)
-    );
+    assert!((polar.eval(&x)[0] - -0.844).abs() < 5e-4, "{:?}", polar.eval(&x));
+    let clr = load(&dir, "arch_comp_polar/TORA/TORA_sigmoid_controller.polar", NetFormat::Polar);
+    assert!((11.0 * clr.eval(&x)[0] - 5.078).abs() < 5e-4, "{:?}", clr.eval(&x));
 }
 
 #[test]
@@ -347,16 +256,10 @@ fn reachnn_reader_on_stripped_activation_lines() {
     let polar = read_network(text.as_bytes(), NetFormat::Polar, None).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let stripped = [&lines[..5], &lines[8..]].concat().join("\n"); // drop ReLU, ReLU, tanh
-    let act = ReachnnActivation {
-        hidden: R,
-        output: T,
-    };
+    let act = ReachnnActivation { hidden: R, output: T };
     let net = read_network(stripped.as_bytes(), NetFormat::Reachnn, Some(act)).unwrap();
     assert_eq!(net.layers, polar.layers);
-    assert_eq!(
-        (net.output_offset.clone(), net.output_scale.clone()),
-        (polar.output_offset, polar.output_scale)
-    );
+    assert_eq!((net.output_offset.clone(), net.output_scale.clone()), (polar.output_offset, polar.output_scale));
     // The POLAR reader on it points to the ReachNN variant, at line 6.
     let e = read_network(stripped.as_bytes(), NetFormat::Polar, None).unwrap_err();
     assert_eq!(e.location.as_deref(), Some("line 6"));
@@ -398,10 +301,7 @@ fn malformed_real_files() {
     let err = |s: &str| read_network(s.as_bytes(), NetFormat::Polar, None).unwrap_err();
     // Truncated: drop the last 100 lines.
     let e = err(&lines[..lines.len() - 100].join("\n"));
-    assert!(
-        e.message.contains("ends inside layer 2") && e.message.contains("needs 503"),
-        "{e}"
-    );
+    assert!(e.message.contains("ends inside layer 2") && e.message.contains("needs 503"), "{e}");
     assert_eq!(e.location, Some(format!("line {}", lines.len() - 100)));
     // Extra numbers at the end.
     let e = err(&format!("{text}\n0.5\n0.25\n"));
@@ -436,30 +336,15 @@ fn format_from_path_rules() {
     assert_eq!(format_from_path("a/b/net.json"), NetFormat::Json);
     assert_eq!(format_from_path("NET.JSON"), NetFormat::Json);
     assert_eq!(format_from_path("x.onnx"), NetFormat::Onnx);
-    for p in [
-        "nn_1_relu",
-        "a.polar",
-        "a.nn",
-        "a.txt",
-        "dir.v2/nn",
-        "a.weird",
-    ] {
+    for p in ["nn_1_relu", "a.polar", "a.nn", "a.txt", "dir.v2/nn", "a.weird"] {
         assert_eq!(format_from_path(p), NetFormat::Polar, "{p}");
     }
 }
 
 #[test]
 fn empty_oversized_and_garbage_in_every_format() {
-    let act = Some(ReachnnActivation {
-        hidden: R,
-        output: L,
-    });
-    for f in [
-        NetFormat::Json,
-        NetFormat::Polar,
-        NetFormat::Reachnn,
-        NetFormat::Onnx,
-    ] {
+    let act = Some(ReachnnActivation { hidden: R, output: L });
+    for f in [NetFormat::Json, NetFormat::Polar, NetFormat::Reachnn, NetFormat::Onnx] {
         let e = read_network(b"", f, act).unwrap_err();
         assert!(e.message.contains("empty"), "{f:?}: {e}");
         let e = read_network(b"\xde\xad\xbe\xef\x00\x01\x02garbage\xff", f, act).unwrap_err();
@@ -472,16 +357,8 @@ fn empty_oversized_and_garbage_in_every_format() {
 
 /// Runs every reader on `bytes`; the point is that none panics.
 fn read_all(bytes: &[u8]) {
-    let act = Some(ReachnnActivation {
-        hidden: R,
-        output: T,
-    });
-    for f in [
-        NetFormat::Json,
-        NetFormat::Polar,
-        NetFormat::Reachnn,
-        NetFormat::Onnx,
-    ] {
+    let act = Some(ReachnnActivation { hidden: R, output: T });
+    for f in [NetFormat::Json, NetFormat::Polar, NetFormat::Reachnn, NetFormat::Onnx] {
         if let Ok(net) = read_network(bytes, f, act) {
             // Whatever is accepted is consistent enough to evaluate.
             let y = net.eval(&vec![0.5; net.inputs]);
@@ -494,11 +371,7 @@ fn mutate(rng: &mut Rng, base: &[u8], alphabet: &[u8]) -> Vec<u8> {
     let mut v = base.to_vec();
     for _ in 0..1 + rng.below(4) {
         let pos = rng.below(v.len() + 1);
-        let byte = if alphabet.is_empty() {
-            rng.next() as u8
-        } else {
-            alphabet[rng.below(alphabet.len())]
-        };
+        let byte = if alphabet.is_empty() { rng.next() as u8 } else { alphabet[rng.below(alphabet.len())] };
         match rng.below(4) {
             0 if pos < v.len() => v[pos] = byte,
             1 => v.insert(pos, byte),
@@ -519,9 +392,7 @@ fn fuzz_random_bytes_never_panic() {
         let len = rng.below(200);
         let bytes: Vec<u8> = match i % 3 {
             0 => (0..len).map(|_| rng.next() as u8).collect(),
-            1 => (0..len)
-                .map(|_| text_alphabet[rng.below(text_alphabet.len())])
-                .collect(),
+            1 => (0..len).map(|_| text_alphabet[rng.below(text_alphabet.len())]).collect(),
             _ => {
                 let mut v = b"2\n1\n1\n3\n".to_vec();
                 v.extend((0..len).map(|_| text_alphabet[rng.below(16)]));

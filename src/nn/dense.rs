@@ -91,13 +91,13 @@ impl Network {
                 a[j] = (x[j] - self.input_offset[j]) * self.input_scale[j];
             }
             for layer in &self.layers {
-                for i in 0..layer.rows {
+                for (i, bi) in b[..layer.rows].iter_mut().enumerate() {
                     let row = &layer.weights[i * layer.cols..(i + 1) * layer.cols];
                     let mut z = layer.bias[i];
                     for (wij, aj) in row.iter().zip(&a[..layer.cols]) {
                         z += wij * aj;
                     }
-                    b[i] = activate(layer.activation, z);
+                    *bi = activate(layer.activation, z);
                 }
                 std::mem::swap(&mut a, &mut b);
             }
@@ -111,7 +111,7 @@ impl Network {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::netfile::{read_network, NetFormat};
+    use crate::check::netfile::{NetFormat, read_network};
 
     fn peer(rel: &str) -> Option<NetFile> {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/peers").join(rel);
@@ -126,7 +126,11 @@ mod tests {
 
     #[test]
     fn batches_give_the_same_bits_as_single_points() {
-        let files = ["reachnn_benchmarks/nn_6_relu_tanh", "reachnn_benchmarks/nn_3_sigmoid", "arch_comp_onnx/NAV/nn-nav-set.onnx"];
+        let files = [
+            "reachnn_benchmarks/nn_6_relu_tanh",
+            "reachnn_benchmarks/nn_3_sigmoid",
+            "arch_comp_onnx/NAV/nn-nav-set.onnx",
+        ];
         let mut seen = 0;
         for rel in files {
             let Some(file) = peer(rel) else { continue };

@@ -18,7 +18,7 @@
 //! Known limit: protobuf 3.4 may reserve up to about 80 MB for a packed field whose declared
 //! length exceeds the file before it notices the truncation (memory is released at once).
 
-use super::{mismatch_hint, sniff_text, Activation, Layer, NetFile, NetFileError, NetFormat};
+use super::{Activation, Layer, NetFile, NetFileError, NetFormat, mismatch_hint, sniff_text};
 use onnx_protobuf::attribute_proto::AttributeType;
 use onnx_protobuf::tensor_shape_proto::dimension::Value as Dim;
 use onnx_protobuf::type_proto::Value as TypeValue;
@@ -30,8 +30,7 @@ const SUPPORTED: &str = "Gemm, MatMul, Add, Sub, Mul, Div, Relu, Tanh, Sigmoid, 
 
 /// True if the bytes decode as an ONNX model with at least one node (for mismatch hints).
 pub(super) fn looks_like_onnx(bytes: &[u8]) -> bool {
-    ModelProto::parse_from_bytes(bytes)
-        .is_ok_and(|m| m.graph.as_ref().is_some_and(|g| !g.node.is_empty()))
+    ModelProto::parse_from_bytes(bytes).is_ok_and(|m| m.graph.as_ref().is_some_and(|g| !g.node.is_empty()))
 }
 
 /// A constant tensor: its dims and its values as f64 (row-major).
@@ -41,33 +40,21 @@ struct Const {
 }
 
 fn node_loc(idx: usize, n: &NodeProto) -> String {
-    if n.name.is_empty() {
-        format!("node #{idx} ({})", n.op_type)
-    } else {
-        format!("node '{}'", n.name)
-    }
+    if n.name.is_empty() { format!("node #{idx} ({})", n.op_type) } else { format!("node '{}'", n.name) }
 }
 
 /// Decodes a tensor's values (float, double, int64, int32) from its typed or raw field.
 fn tensor(t: &TensorProto, loc: &str) -> Result<Const, NetFileError> {
     let err = |m: String| NetFileError::new(m).at(loc.to_string());
     if !t.external_data.is_empty() || t.data_location.value() == 1 {
-        return Err(err(format!(
-            "tensor '{}' keeps its data in an external file, which hnnc does not read",
-            t.name
-        )));
+        return Err(err(format!("tensor '{}' keeps its data in an external file, which hnnc does not read", t.name)));
     }
     let mut count = 1usize;
     for &d in &t.dims {
         count = usize::try_from(d)
             .ok()
             .and_then(|d| count.checked_mul(d))
-            .ok_or_else(|| {
-                err(format!(
-                    "tensor '{}' has an invalid shape {:?}",
-                    t.name, t.dims
-                ))
-            })?;
+            .ok_or_else(|| err(format!("tensor '{}' has an invalid shape {:?}", t.name, t.dims)))?;
     }
     let raw = &t.raw_data;
     let (size, typed_len) = match t.data_type {
@@ -80,19 +67,12 @@ fn tensor(t: &TensorProto, loc: &str) -> Result<Const, NetFileError> {
                 "tensor '{}' has ONNX data type {dt}; hnnc reads float (1), double (11), and \
                  int64 (7) / int32 (6) for shapes",
                 t.name
-            )))
+            )));
         }
     };
-    let stored = if raw.is_empty() {
-        typed_len
-    } else {
-        raw.len() / size
-    };
+    let stored = if raw.is_empty() { typed_len } else { raw.len() / size };
     if stored != count || (!raw.is_empty() && !raw.len().is_multiple_of(size)) {
-        return Err(err(format!(
-            "tensor '{}' has shape {:?} ({count} values) but stores {stored}",
-            t.name, t.dims
-        )));
+        return Err(err(format!("tensor '{}' has shape {:?} ({count} values) but stores {stored}", t.name, t.dims)));
     }
     let values: Vec<f64> = if raw.is_empty() {
         match t.data_type {
@@ -117,15 +97,9 @@ fn tensor(t: &TensorProto, loc: &str) -> Result<Const, NetFileError> {
             .collect()
     };
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err(err(format!(
-            "tensor '{}' holds a non-finite value ({}) at index {i}",
-            t.name, values[i]
-        )));
+        return Err(err(format!("tensor '{}' holds a non-finite value ({}) at index {i}", t.name, values[i])));
     }
-    Ok(Const {
-        dims: t.dims.clone(),
-        values,
-    })
+    Ok(Const { dims: t.dims.clone(), values })
 }
 
 fn attr<'a>(n: &'a NodeProto, name: &str) -> Option<&'a AttributeProto> {
@@ -136,51 +110,33 @@ fn attr_int(n: &NodeProto, name: &str, default: i64, loc: &str) -> Result<i64, N
     match attr(n, name) {
         None => Ok(default),
         Some(a) if a.type_.enum_value() == Ok(AttributeType::INT) => Ok(a.i),
-        Some(_) => Err(
-            NetFileError::new(format!("attribute '{name}' must be an integer")).at(loc.to_string()),
-        ),
+        Some(_) => Err(NetFileError::new(format!("attribute '{name}' must be an integer")).at(loc.to_string())),
     }
 }
 
 fn attr_float(n: &NodeProto, name: &str, default: f64, loc: &str) -> Result<f64, NetFileError> {
     match attr(n, name) {
         None => Ok(default),
-        Some(a) if a.type_.enum_value() == Ok(AttributeType::FLOAT) && a.f.is_finite() => {
-            Ok(f64::from(a.f))
-        }
-        Some(_) => Err(
-            NetFileError::new(format!("attribute '{name}' must be a finite float"))
-                .at(loc.to_string()),
-        ),
+        Some(a) if a.type_.enum_value() == Ok(AttributeType::FLOAT) && a.f.is_finite() => Ok(f64::from(a.f)),
+        Some(_) => Err(NetFileError::new(format!("attribute '{name}' must be a finite float")).at(loc.to_string())),
     }
 }
 
 /// The value of a `Constant` node.
 fn constant_node(n: &NodeProto, loc: &str) -> Result<Const, NetFileError> {
     let a = n.attribute.first().filter(|_| n.attribute.len() == 1);
-    let vector = |values: Vec<f64>| Const {
-        dims: vec![values.len() as i64],
-        values,
-    };
+    let vector = |values: Vec<f64>| Const { dims: vec![values.len() as i64], values };
     match a.map(|a| (a.name.as_str(), a)) {
         Some(("value", a)) => match a.t.as_ref() {
             Some(t) => tensor(t, loc),
             None => Err(NetFileError::new("Constant without a tensor").at(loc.to_string())),
         },
-        Some(("value_float", a)) => Ok(Const {
-            dims: vec![],
-            values: vec![f64::from(a.f)],
-        }),
+        Some(("value_float", a)) => Ok(Const { dims: vec![], values: vec![f64::from(a.f)] }),
         Some(("value_floats", a)) => Ok(vector(a.floats.iter().map(|&x| f64::from(x)).collect())),
-        Some(("value_int", a)) => Ok(Const {
-            dims: vec![],
-            values: vec![a.i as f64],
-        }),
+        Some(("value_int", a)) => Ok(Const { dims: vec![], values: vec![a.i as f64] }),
         Some(("value_ints", a)) => Ok(vector(a.ints.iter().map(|&x| x as f64).collect())),
-        _ => Err(NetFileError::new(
-            "unsupported Constant: hnnc reads value, value_float(s) and value_int(s)",
-        )
-        .at(loc.to_string())),
+        _ => Err(NetFileError::new("unsupported Constant: hnnc reads value, value_float(s) and value_int(s)")
+            .at(loc.to_string())),
     }
 }
 
@@ -205,10 +161,7 @@ struct Transform {
 
 impl Transform {
     fn identity() -> Self {
-        Transform {
-            offset: vec![0.0],
-            scale: vec![1.0],
-        }
+        Transform { offset: vec![0.0], scale: vec![1.0] }
     }
 
     fn len(&self) -> usize {
@@ -227,11 +180,7 @@ impl Transform {
 
 /// Entry `i` of a broadcast vector (length 1 or longer).
 fn at(v: &[f64], i: usize) -> f64 {
-    if v.len() == 1 {
-        v[0]
-    } else {
-        v[i]
-    }
+    if v.len() == 1 { v[0] } else { v[i] }
 }
 
 /// Builds layers from the nodes on the data path, in order.
@@ -257,26 +206,15 @@ impl Builder {
 
     fn elementwise(&mut self, op: Op, c: &[f64], loc: &str) -> Result<(), NetFileError> {
         let err = |m: String| Err(NetFileError::new(m).at(loc.to_string()));
-        let want = self
-            .width()
-            .or((self.pre.len() > 1).then_some(self.pre.len()));
+        let want = self.width().or((self.pre.len() > 1).then_some(self.pre.len()));
         if let Some(w) = want {
             if c.len() != 1 && c.len() != w {
-                return err(format!(
-                    "the constant has {} values but the data vector has {w}",
-                    c.len()
-                ));
+                return err(format!("the constant has {} values but the data vector has {w}", c.len()));
             }
         }
         if matches!(op, Op::Mul | Op::Div) && c.contains(&0.0) {
-            let what = if op == Op::Mul {
-                "multiplies"
-            } else {
-                "divides"
-            };
-            return err(format!(
-                "the node {what} by zero, which hnnc does not support"
-            ));
+            let what = if op == Op::Mul { "multiplies" } else { "divides" };
+            return err(format!("the node {what} by zero, which hnnc does not support"));
         }
         if let Some((w, b)) = &mut self.open {
             for (i, (row, bi)) in w.iter_mut().zip(b.iter_mut()).enumerate() {
@@ -320,16 +258,8 @@ impl Builder {
     }
 
     /// A linear node with weights `w` (one row per neuron) and bias `b`.
-    fn linear(
-        &mut self,
-        mut w: Vec<Vec<f64>>,
-        mut b: Vec<f64>,
-        n_in: usize,
-        loc: &str,
-    ) -> Result<(), NetFileError> {
-        let known = self
-            .width()
-            .or((self.pre.len() > 1).then_some(self.pre.len()));
+    fn linear(&mut self, mut w: Vec<Vec<f64>>, mut b: Vec<f64>, n_in: usize, loc: &str) -> Result<(), NetFileError> {
+        let known = self.width().or((self.pre.len() > 1).then_some(self.pre.len()));
         if let Some(width) = known {
             if width != n_in {
                 return Err(NetFileError::new(format!(
@@ -339,11 +269,7 @@ impl Builder {
             }
         }
         if let Some((w0, b0)) = self.open.take() {
-            self.layers.push(Layer {
-                weights: w0,
-                bias: b0,
-                activation: Activation::Linear,
-            });
+            self.layers.push(Layer { weights: w0, bias: b0, activation: Activation::Linear });
         }
         let pre = std::mem::replace(&mut self.pre, Transform::identity()).expand(n_in);
         if self.layers.is_empty() {
@@ -365,11 +291,7 @@ impl Builder {
     fn activation(&mut self, a: Activation, loc: &str) -> Result<(), NetFileError> {
         match self.open.take() {
             Some((weights, bias)) => {
-                self.layers.push(Layer {
-                    weights,
-                    bias,
-                    activation: a,
-                });
+                self.layers.push(Layer { weights, bias, activation: a });
                 Ok(())
             }
             None => Err(NetFileError::new(
@@ -382,22 +304,13 @@ impl Builder {
 
     fn finish(mut self) -> Result<NetFile, NetFileError> {
         if let Some((weights, bias)) = self.open.take() {
-            self.layers.push(Layer {
-                weights,
-                bias,
-                activation: Activation::Linear,
-            });
+            self.layers.push(Layer { weights, bias, activation: Activation::Linear });
         }
         let outputs = self.layers.last().map_or(0, |l| l.bias.len());
         if outputs == 0 {
-            return Err(NetFileError::new(
-                "the graph has no linear node (Gemm or MatMul) on its data path",
-            ));
+            return Err(NetFileError::new("the graph has no linear node (Gemm or MatMul) on its data path"));
         }
-        let input = self
-            .input
-            .unwrap_or_else(Transform::identity)
-            .expand(self.inputs);
+        let input = self.input.unwrap_or_else(Transform::identity).expand(self.inputs);
         let output = self.pre.expand(outputs);
         Ok(NetFile {
             format: NetFormat::Onnx,
@@ -426,30 +339,18 @@ fn as_vector<'a>(c: &'a Const, what: &str, loc: &str) -> Result<&'a [f64], NetFi
 
 /// Rows (one per neuron) of a 2-D matrix stored row-major as (rows, cols); `transpose`
 /// when it is stored (in, out).
-fn matrix(
-    c: &Const,
-    transpose: bool,
-    what: &str,
-    loc: &str,
-) -> Result<(Vec<Vec<f64>>, usize), NetFileError> {
+fn matrix(c: &Const, transpose: bool, what: &str, loc: &str) -> Result<(Vec<Vec<f64>>, usize), NetFileError> {
     let [r, k] = c.dims[..] else {
-        return Err(NetFileError::new(format!(
-            "{what} has shape {:?}; hnnc needs a 2-D weight matrix",
-            c.dims
-        ))
-        .at(loc.to_string()));
+        return Err(NetFileError::new(format!("{what} has shape {:?}; hnnc needs a 2-D weight matrix", c.dims))
+            .at(loc.to_string()));
     };
     let (r, k) = (r as usize, k as usize);
     if r == 0 || k == 0 {
-        return Err(
-            NetFileError::new(format!("{what} is empty ({:?})", c.dims)).at(loc.to_string())
-        );
+        return Err(NetFileError::new(format!("{what} is empty ({:?})", c.dims)).at(loc.to_string()));
     }
     Ok(if transpose {
         // Stored (in = r, out = k): neuron i's weights are column i.
-        let rows = (0..k)
-            .map(|i| (0..r).map(|j| c.values[j * k + i]).collect())
-            .collect();
+        let rows = (0..k).map(|i| (0..r).map(|j| c.values[j * k + i]).collect()).collect();
         (rows, r)
     } else {
         (c.values.chunks_exact(k).map(<[f64]>::to_vec).collect(), k)
@@ -491,11 +392,7 @@ fn apply(
     match n.op_type.as_str() {
         "Gemm" => {
             if !data_first || n.input.len() < 2 || n.input.len() > 3 {
-                return Err(unsupported(
-                    n,
-                    loc,
-                    "the data must be input A and B a constant",
-                ));
+                return Err(unsupported(n, loc, "the data must be input A and B a constant"));
             }
             if attr_int(n, "transA", 0, loc)? != 0 {
                 return Err(unsupported(n, loc, "transA = 1"));
@@ -511,11 +408,7 @@ fn apply(
                 Some(_) => {
                     let c = as_vector(konst(2)?, "the bias C", loc)?;
                     if c.len() != 1 && c.len() != out {
-                        return Err(unsupported(
-                            n,
-                            loc,
-                            &format!("C has {} values for {out} outputs", c.len()),
-                        ));
+                        return Err(unsupported(n, loc, &format!("C has {} values for {out} outputs", c.len())));
                     }
                     (0..out).map(|i| beta * at(c, i)).collect()
                 }
@@ -524,11 +417,7 @@ fn apply(
         }
         "MatMul" => {
             if !data_first || n.input.len() != 2 {
-                return Err(unsupported(
-                    n,
-                    loc,
-                    "the data must be the first input and the weights a constant",
-                ));
+                return Err(unsupported(n, loc, "the data must be the first input and the weights a constant"));
             }
             let (w, n_in) = matrix(konst(1)?, true, "the weight matrix", loc)?;
             let out = w.len();
@@ -539,11 +428,7 @@ fn apply(
                 return Err(unsupported(n, loc, "it needs exactly two inputs"));
             }
             if attr(n, "axis").is_some() {
-                return Err(unsupported(
-                    n,
-                    loc,
-                    "legacy broadcast with an axis attribute",
-                ));
+                return Err(unsupported(n, loc, "legacy broadcast with an axis attribute"));
             }
             let ci = if data_first { 1 } else { 0 };
             let c = as_vector(konst(ci)?, "the constant", loc)?;
@@ -553,13 +438,7 @@ fn apply(
                 ("Sub", true) => Op::Sub,
                 ("Sub", false) => Op::RSub,
                 ("Div", true) => Op::Div,
-                _ => {
-                    return Err(unsupported(
-                        n,
-                        loc,
-                        "a constant divided by the data is not linear",
-                    ))
-                }
+                _ => return Err(unsupported(n, loc, "a constant divided by the data is not linear")),
             };
             b.elementwise(op, c, loc)
         }
@@ -569,11 +448,7 @@ fn apply(
         "Identity" => Ok(()),
         "Flatten" => match attr_int(n, "axis", 1, loc)? {
             -1..=1 => Ok(()),
-            a => Err(unsupported(
-                n,
-                loc,
-                &format!("axis {a} may not keep a single vector"),
-            )),
+            a => Err(unsupported(n, loc, &format!("axis {a} may not keep a single vector"))),
         },
         "Reshape" => {
             let shape: Vec<f64> = match (n.input.len(), attr(n, "shape")) {
@@ -589,18 +464,11 @@ fn apply(
             if ok {
                 Ok(())
             } else {
-                Err(unsupported(
-                    n,
-                    loc,
-                    &format!("shape {shape:?} does not keep a single vector"),
-                ))
+                Err(unsupported(n, loc, &format!("shape {shape:?} does not keep a single vector")))
             }
         }
-        _ => Err(NetFileError::new(format!(
-            "unsupported operator '{}'; hnnc reads {SUPPORTED}",
-            n.op_type
-        ))
-        .at(loc.to_string())),
+        _ => Err(NetFileError::new(format!("unsupported operator '{}'; hnnc reads {SUPPORTED}", n.op_type))
+            .at(loc.to_string())),
     }
 }
 
@@ -623,21 +491,10 @@ fn shape(v: &ValueInfoProto) -> Vec<Option<i64>> {
 /// Checks a graph input/output shape against the width found from the weights.
 fn check_shape(v: &ValueInfoProto, width: usize, what: &str) -> Result<(), NetFileError> {
     let dims = shape(v);
-    let shown: Vec<String> = dims
-        .iter()
-        .map(|d| d.map_or("?".to_string(), |x| x.to_string()))
-        .collect();
+    let shown: Vec<String> = dims.iter().map(|d| d.map_or("?".to_string(), |x| x.to_string())).collect();
     let loc = format!("graph {what} '{}'", v.name);
-    if dims.len() > 2
-        && dims[1..dims.len() - 1]
-            .iter()
-            .any(|d| d.is_some_and(|x| x != 1))
-    {
-        return Err(NetFileError::new(format!(
-            "the shape [{}] is not a single vector",
-            shown.join(", ")
-        ))
-        .at(loc));
+    if dims.len() > 2 && dims[1..dims.len() - 1].iter().any(|d| d.is_some_and(|x| x != 1)) {
+        return Err(NetFileError::new(format!("the shape [{}] is not a single vector", shown.join(", "))).at(loc));
     }
     match dims.last() {
         Some(Some(x)) if *x != width as i64 => Err(NetFileError::new(format!(
@@ -652,25 +509,17 @@ fn check_shape(v: &ValueInfoProto, width: usize, what: &str) -> Result<(), NetFi
 /// Reads an ONNX model (dimensions re-checked by the caller).
 pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
     if let Some(looks) = sniff_text(bytes) {
-        return Err(
-            NetFileError::new("the file is text, not an ONNX model").hint(mismatch_hint(&looks))
-        );
+        return Err(NetFileError::new("the file is text, not an ONNX model").hint(mismatch_hint(&looks)));
     }
     let model = ModelProto::parse_from_bytes(bytes).map_err(|e| {
         NetFileError::new(format!("the file is not a valid ONNX model ({e})"))
             .hint("the file may be truncated, or not an ONNX model at all")
     })?;
-    let g = model
-        .graph
-        .as_ref()
-        .ok_or_else(|| NetFileError::new("the ONNX model has no graph"))?;
+    let g = model.graph.as_ref().ok_or_else(|| NetFileError::new("the ONNX model has no graph"))?;
 
     let mut consts: HashMap<&str, Const> = HashMap::new();
     for t in &g.initializer {
-        consts.insert(
-            t.name.as_str(),
-            tensor(t, &format!("initializer '{}'", t.name))?,
-        );
+        consts.insert(t.name.as_str(), tensor(t, &format!("initializer '{}'", t.name))?);
     }
     // Constant nodes, and Identity of a constant, are not on the data path.
     let mut is_const = vec![false; g.node.len()];
@@ -681,21 +530,14 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
             is_const[i] = true;
         } else if n.op_type == "Identity" && n.input.len() == 1 {
             if let Some(c) = consts.get(n.input[0].as_str()) {
-                let copy = Const {
-                    dims: c.dims.clone(),
-                    values: c.values.clone(),
-                };
+                let copy = Const { dims: c.dims.clone(), values: c.values.clone() };
                 consts.insert(out, copy);
                 is_const[i] = true;
             }
         }
     }
 
-    let data_inputs: Vec<&ValueInfoProto> = g
-        .input
-        .iter()
-        .filter(|v| !consts.contains_key(v.name.as_str()))
-        .collect();
+    let data_inputs: Vec<&ValueInfoProto> = g.input.iter().filter(|v| !consts.contains_key(v.name.as_str())).collect();
     let [input] = data_inputs[..] else {
         let names: Vec<&str> = data_inputs.iter().map(|v| v.name.as_str()).collect();
         return Err(NetFileError::new(format!(
@@ -704,10 +546,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
         )));
     };
     let [output] = &g.output[..] else {
-        return Err(NetFileError::new(format!(
-            "the graph has {} outputs; hnnc needs exactly one",
-            g.output.len()
-        )));
+        return Err(NetFileError::new(format!("the graph has {} outputs; hnnc needs exactly one", g.output.len())));
     };
 
     let mut consumers: HashMap<&str, Vec<usize>> = HashMap::new();
@@ -720,13 +559,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
         }
     }
 
-    let mut b = Builder {
-        layers: Vec::new(),
-        open: None,
-        pre: Transform::identity(),
-        input: None,
-        inputs: 0,
-    };
+    let mut b = Builder { layers: Vec::new(), open: None, pre: Transform::identity(), input: None, inputs: 0 };
     let mut visited = vec![false; g.node.len()];
     let mut cur = input.name.as_str();
     while cur != output.name {
@@ -774,14 +607,15 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // plain reference forward passes
 mod tests {
-    use super::super::{read_network, Activation, NetFile, NetFileError, NetFormat};
+    use super::super::{Activation, NetFile, NetFileError, NetFormat, read_network};
     use onnx_protobuf::attribute_proto::AttributeType;
-    use onnx_protobuf::tensor_shape_proto::{dimension, Dimension};
+    use onnx_protobuf::tensor_shape_proto::{Dimension, dimension};
     use onnx_protobuf::type_proto::{Tensor, Value};
     use onnx_protobuf::{
-        AttributeProto, GraphProto, Message, ModelProto, NodeProto, OperatorSetIdProto,
-        TensorProto, TensorShapeProto, TypeProto, ValueInfoProto,
+        AttributeProto, GraphProto, Message, ModelProto, NodeProto, OperatorSetIdProto, TensorProto, TensorShapeProto,
+        TypeProto, ValueInfoProto,
     };
     use protobuf::MessageField;
 
@@ -799,29 +633,15 @@ mod tests {
         let dim = dims
             .iter()
             .map(|&d| Dimension {
-                value: Some(if d > 0 {
-                    dimension::Value::DimValue(d)
-                } else {
-                    dimension::Value::DimParam("N".into())
-                }),
+                value: Some(if d > 0 { dimension::Value::DimValue(d) } else { dimension::Value::DimParam("N".into()) }),
                 ..Default::default()
             })
             .collect();
-        let shape = TensorShapeProto {
-            dim,
-            ..Default::default()
-        };
-        let tensor = Tensor {
-            elem_type: 1,
-            shape: MessageField::some(shape),
-            ..Default::default()
-        };
+        let shape = TensorShapeProto { dim, ..Default::default() };
+        let tensor = Tensor { elem_type: 1, shape: MessageField::some(shape), ..Default::default() };
         ValueInfoProto {
             name: name.into(),
-            type_: MessageField::some(TypeProto {
-                value: Some(Value::TensorType(tensor)),
-                ..Default::default()
-            }),
+            type_: MessageField::some(TypeProto { value: Some(Value::TensorType(tensor)), ..Default::default() }),
             ..Default::default()
         }
     }
@@ -836,11 +656,7 @@ mod tests {
     }
 
     fn init(name: &str, dims: &[i64], v: &[f64], store: Store) -> TensorProto {
-        let mut t = TensorProto {
-            name: name.into(),
-            dims: dims.to_vec(),
-            ..Default::default()
-        };
+        let mut t = TensorProto { name: name.into(), dims: dims.to_vec(), ..Default::default() };
         match store {
             Store::F32 => {
                 t.data_type = 1;
@@ -872,17 +688,8 @@ mod tests {
         }
     }
 
-    fn with_attr(
-        mut n: NodeProto,
-        name: &str,
-        f: Option<f32>,
-        i: Option<i64>,
-        t: Option<TensorProto>,
-    ) -> NodeProto {
-        let mut a = AttributeProto {
-            name: name.into(),
-            ..Default::default()
-        };
+    fn with_attr(mut n: NodeProto, name: &str, f: Option<f32>, i: Option<i64>, t: Option<TensorProto>) -> NodeProto {
+        let mut a = AttributeProto { name: name.into(), ..Default::default() };
         if let Some(f) = f {
             a.type_ = AttributeType::FLOAT.into();
             a.f = f;
@@ -899,12 +706,7 @@ mod tests {
         n
     }
 
-    fn model(
-        nodes: Vec<NodeProto>,
-        inits: Vec<TensorProto>,
-        input: ValueInfoProto,
-        output: ValueInfoProto,
-    ) -> Vec<u8> {
+    fn model(nodes: Vec<NodeProto>, inits: Vec<TensorProto>, input: ValueInfoProto, output: ValueInfoProto) -> Vec<u8> {
         let graph = GraphProto {
             node: nodes,
             initializer: inits,
@@ -915,10 +717,7 @@ mod tests {
         };
         let m = ModelProto {
             ir_version: 8,
-            opset_import: vec![OperatorSetIdProto {
-                version: 13,
-                ..Default::default()
-            }],
+            opset_import: vec![OperatorSetIdProto { version: 13, ..Default::default() }],
             graph: MessageField::some(graph),
             ..Default::default()
         };
@@ -932,15 +731,11 @@ mod tests {
     #[test]
     fn print_and_check_peer_node_lists() {
         let Some(dir) = peers() else { return };
-        let nav = [
-            "MatMul", "Add", "Relu", "MatMul", "Add", "Relu", "MatMul", "Add", "Tanh",
-        ];
+        let nav = ["MatMul", "Add", "Relu", "MatMul", "Add", "Relu", "MatMul", "Add", "Tanh"];
         let cart = ["Gemm", "Tanh", "Gemm", "Tanh", "Gemm", "Tanh"];
-        for (rel, want) in [
-            ("NAV/nn-nav-point.onnx", &nav[..]),
-            ("NAV/nn-nav-set.onnx", &nav[..]),
-            ("CartPole/model.onnx", &cart[..]),
-        ] {
+        for (rel, want) in
+            [("NAV/nn-nav-point.onnx", &nav[..]), ("NAV/nn-nav-set.onnx", &nav[..]), ("CartPole/model.onnx", &cart[..])]
+        {
             let m = ModelProto::parse_from_bytes(&std::fs::read(dir.join(rel)).unwrap()).unwrap();
             let g = m.graph.as_ref().unwrap();
             println!(
@@ -949,15 +744,8 @@ mod tests {
                 m.opset_import.iter().map(|o| o.version).collect::<Vec<_>>()
             );
             for n in &g.node {
-                let attrs: Vec<String> = n
-                    .attribute
-                    .iter()
-                    .map(|a| format!("{}={}/{}", a.name, a.f, a.i))
-                    .collect();
-                println!(
-                    "  {} '{}' {:?} -> {:?} {attrs:?}",
-                    n.op_type, n.name, n.input, n.output
-                );
+                let attrs: Vec<String> = n.attribute.iter().map(|a| format!("{}={}/{}", a.name, a.f, a.i)).collect();
+                println!("  {} '{}' {:?} -> {:?} {attrs:?}", n.op_type, n.name, n.input, n.output);
             }
             let ops: Vec<&str> = g.node.iter().map(|n| n.op_type.as_str()).collect();
             assert_eq!(ops, want, "{rel}");
@@ -965,19 +753,11 @@ mod tests {
     }
 
     /// A separate forward pass straight from the raw f32 initializers.
-    fn raw_forward(
-        path: &std::path::Path,
-        x: &[f64],
-        acts: &[fn(f64) -> f64],
-        trans_b: bool,
-    ) -> Vec<f64> {
+    fn raw_forward(path: &std::path::Path, x: &[f64], acts: &[fn(f64) -> f64], trans_b: bool) -> Vec<f64> {
         let m = ModelProto::parse_from_bytes(&std::fs::read(path).unwrap()).unwrap();
         let g = m.graph.as_ref().unwrap();
         let f32s = |t: &TensorProto| -> Vec<f64> {
-            t.raw_data
-                .chunks(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64)
-                .collect()
+            t.raw_data.chunks(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64).collect()
         };
         let mut v = x.to_vec();
         for (k, act) in acts.iter().enumerate() {
@@ -986,15 +766,8 @@ mod tests {
             let out = bv.len();
             v = (0..out)
                 .map(|i| {
-                    let z: f64 = (0..v.len())
-                        .map(|j| {
-                            v[j] * if trans_b {
-                                wv[i * v.len() + j]
-                            } else {
-                                wv[j * out + i]
-                            }
-                        })
-                        .sum();
+                    let z: f64 =
+                        (0..v.len()).map(|j| v[j] * if trans_b { wv[i * v.len() + j] } else { wv[j * out + i] }).sum();
                     act(z + bv[i])
                 })
                 .collect();
@@ -1012,17 +785,11 @@ mod tests {
             let acts: Vec<Activation> = net.layers.iter().map(|l| l.activation).collect();
             assert_eq!((net.inputs, sizes), (4, vec![64, 32, 2]), "{rel}");
             assert_eq!(acts, [Activation::Relu, Activation::Relu, Activation::Tanh]);
-            assert_eq!(
-                (net.input_offset.clone(), net.input_scale.clone()),
-                (vec![0.0; 4], vec![1.0; 4])
-            );
+            assert_eq!((net.input_offset.clone(), net.input_scale.clone()), (vec![0.0; 4], vec![1.0; 4]));
             for x in [[0.5, -1.0, 2.0, 0.1], [-3.0, 2.0, 0.0, 1.5]] {
                 let want = raw_forward(&dir.join(rel), &x, &[relu, relu, f64::tanh], false);
                 let got = net.eval(&x);
-                assert!(
-                    got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-12),
-                    "{rel}: {got:?} vs {want:?}"
-                );
+                assert!(got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-12), "{rel}: {got:?} vs {want:?}");
             }
         }
         let rel = "CartPole/model.onnx";
@@ -1055,13 +822,7 @@ mod tests {
             ),
             node("Div", "norm_div", &["a", "std"], "b"),
             with_attr(
-                with_attr(
-                    node("Gemm", "gemm", &["b", "B1", "C1"], "c"),
-                    "alpha",
-                    Some(2.0),
-                    None,
-                    None,
-                ),
+                with_attr(node("Gemm", "gemm", &["b", "B1", "C1"], "c"), "alpha", Some(2.0), None, None),
                 "beta",
                 Some(0.5),
                 None,
@@ -1086,12 +847,7 @@ mod tests {
             init("four", &[1], &[4.0], Store::F64),
             init("one", &[], &[1.0], Store::F64),
         ];
-        let bytes = model(
-            nodes,
-            inits,
-            value_info("x", &[0, 2]),
-            value_info("y", &[0, 1]),
-        );
+        let bytes = model(nodes, inits, value_info("x", &[0, 2]), value_info("y", &[0, 1]));
         let net = read(&bytes).unwrap();
         assert_eq!(net.inputs, 2);
         assert_eq!(net.layers.len(), 2);
@@ -1099,9 +855,8 @@ mod tests {
         assert_eq!(net.input_scale, [0.5, 2.0]);
         let manual = |x: [f64; 2]| {
             let u = [(x[0] - mean[0]) / std[0], (x[1] - mean[1]) / std[1]];
-            let h: Vec<f64> = (0..3)
-                .map(|i| (2.0 * (u[0] * b1[0][i] + u[1] * b1[1][i]) + 0.5 * c1[i]).max(0.0))
-                .collect();
+            let h: Vec<f64> =
+                (0..3).map(|i| (2.0 * (u[0] * b1[0][i] + u[1] * b1[1][i]) + 0.5 * c1[i]).max(0.0)).collect();
             let z: f64 = (0..3).map(|i| 3.0 * h[i] * w2[i][0]).sum::<f64>() + 0.25;
             4.0 * z + 1.0
         };
@@ -1133,64 +888,31 @@ mod tests {
         };
         let nodes = vec![
             node("Reshape", "rs", &["x", "shape"], "a"),
-            with_attr(
-                node("Gemm", "g", &["a", "W"], "b"),
-                "transB",
-                None,
-                Some(1),
-                None,
-            ),
+            with_attr(node("Gemm", "g", &["a", "W"], "b"), "transB", None, Some(1), None),
             node("Sigmoid", "s", &["b"], "c"),
             half,
             node("Sub", "centre", &["c", "h"], "y"),
         ];
         let wv = [1.0, 0.0, -1.0, 0.5, 0.5, 0.5]; // (out=2, in=3)
         let inits = vec![shape, init("W", &[2, 3], &wv, Store::F32)];
-        let mut bytes = model(
-            nodes.clone(),
-            inits.clone(),
-            value_info("x", &[1, 3]),
-            value_info("y", &[1, 2]),
-        );
+        let mut bytes = model(nodes.clone(), inits.clone(), value_info("x", &[1, 3]), value_info("y", &[1, 2]));
         let net = read(&bytes).unwrap();
-        assert_eq!(
-            net.layers[0].weights,
-            vec![vec![1.0, 0.0, -1.0], vec![0.5, 0.5, 0.5]]
-        );
-        assert_eq!(
-            (net.output_offset.clone(), net.output_scale.clone()),
-            (vec![0.5; 2], vec![1.0; 2])
-        );
+        assert_eq!(net.layers[0].weights, vec![vec![1.0, 0.0, -1.0], vec![0.5, 0.5, 0.5]]);
+        assert_eq!((net.output_offset.clone(), net.output_scale.clone()), (vec![0.5; 2], vec![1.0; 2]));
         let sig = |z: f64| 1.0 / (1.0 + (-z).exp());
         let y = net.eval(&[1.0, 2.0, 3.0]);
-        assert!(
-            (y[0] - (sig(-2.0) - 0.5)).abs() < 1e-15 && (y[1] - (sig(3.0) - 0.5)).abs() < 1e-15
-        );
+        assert!((y[0] - (sig(-2.0) - 0.5)).abs() < 1e-15 && (y[1] - (sig(3.0) - 0.5)).abs() < 1e-15);
         // IR < 4 style: initializers repeated in graph.input are not data inputs.
         let mut m = ModelProto::parse_from_bytes(&bytes).unwrap();
-        m.graph
-            .as_mut()
-            .unwrap()
-            .input
-            .push(value_info("W", &[2, 3]));
+        m.graph.as_mut().unwrap().input.push(value_info("W", &[2, 3]));
         bytes = m.write_to_bytes().unwrap();
         assert_eq!(read(&bytes).unwrap(), net);
         // A second real data input is an error, and so is a reshape to a column.
-        m.graph
-            .as_mut()
-            .unwrap()
-            .input
-            .push(value_info("z", &[1, 3]));
+        m.graph.as_mut().unwrap().input.push(value_info("z", &[1, 3]));
         assert!(err(&m.write_to_bytes().unwrap()).contains("2 data inputs"));
         let mut col = inits;
         col[0].int64_data = vec![3, 1];
-        assert!(err(&model(
-            nodes,
-            col,
-            value_info("x", &[1, 3]),
-            value_info("y", &[1, 2])
-        ))
-        .contains("node 'rs'"));
+        assert!(err(&model(nodes, col, value_info("x", &[1, 3]), value_info("y", &[1, 2]))).contains("node 'rs'"));
     }
 
     fn err(bytes: &[u8]) -> String {
@@ -1201,12 +923,7 @@ mod tests {
     }
 
     fn w(name: &str, rows: i64, cols: i64) -> TensorProto {
-        init(
-            name,
-            &[rows, cols],
-            &vec![0.5; (rows * cols) as usize],
-            Store::F32,
-        )
+        init(name, &[rows, cols], &vec![0.5; (rows * cols) as usize], Store::F32)
     }
 
     #[test]
@@ -1214,10 +931,7 @@ mod tests {
         let x = || value_info("x", &[1, 2]);
         // An unsupported operator names itself and its node.
         let bytes = model(
-            vec![
-                node("MatMul", "mm", &["x", "W"], "a"),
-                node("Softmax", "sm", &["a"], "y"),
-            ],
+            vec![node("MatMul", "mm", &["x", "W"], "a"), node("Softmax", "sm", &["a"], "y")],
             vec![w("W", 2, 3)],
             x(),
             value_info("y", &[1, 3]),
@@ -1238,10 +952,7 @@ mod tests {
         assert!(err(&bytes).contains("feeds 2 nodes"));
         // Activation before any linear node.
         let bytes = model(
-            vec![
-                node("Relu", "r", &["x"], "a"),
-                node("MatMul", "m", &["a", "W"], "y"),
-            ],
+            vec![node("Relu", "r", &["x"], "a"), node("MatMul", "m", &["a", "W"], "y")],
             vec![w("W", 2, 3)],
             x(),
             value_info("y", &[1, 3]),
@@ -1257,64 +968,31 @@ mod tests {
         assert!(err(&bytes).contains("graph input 'x'"));
         // Weight width mismatch between layers.
         let bytes = model(
-            vec![
-                node("MatMul", "m1", &["x", "W"], "a"),
-                node("MatMul", "m2", &["a", "W"], "y"),
-            ],
+            vec![node("MatMul", "m1", &["x", "W"], "a"), node("MatMul", "m2", &["a", "W"], "y")],
             vec![w("W", 2, 3)],
             x(),
             value_info("y", &[1, 3]),
         );
         assert!(err(&bytes).contains("node 'm2'"));
         // transA, data divided into a constant, data-dependent second operand, dead node.
-        let gemm = with_attr(
-            node("Gemm", "g", &["x", "W"], "y"),
-            "transA",
-            None,
-            Some(1),
-            None,
-        );
-        assert!(err(&model(
-            vec![gemm],
-            vec![w("W", 2, 3)],
-            x(),
-            value_info("y", &[1, 3])
-        ))
-        .contains("transA"));
-        let div = vec![
-            node("Div", "d", &["c", "x"], "a"),
-            node("MatMul", "m", &["a", "W"], "y"),
-        ];
+        let gemm = with_attr(node("Gemm", "g", &["x", "W"], "y"), "transA", None, Some(1), None);
+        assert!(err(&model(vec![gemm], vec![w("W", 2, 3)], x(), value_info("y", &[1, 3]))).contains("transA"));
+        let div = vec![node("Div", "d", &["c", "x"], "a"), node("MatMul", "m", &["a", "W"], "y")];
         let inits = vec![w("W", 2, 3), init("c", &[], &[2.0], Store::F32)];
         assert!(err(&model(div, inits, x(), value_info("y", &[1, 3]))).contains("node 'd'"));
-        let dead = vec![
-            node("MatMul", "m", &["x", "W"], "y"),
-            node("Tanh", "lonely", &["z"], "q"),
-        ];
-        assert!(err(&model(
-            dead,
-            vec![w("W", 2, 3)],
-            x(),
-            value_info("y", &[1, 3])
-        ))
-        .contains("node 'lonely'"));
+        let dead = vec![node("MatMul", "m", &["x", "W"], "y"), node("Tanh", "lonely", &["z"], "q")];
+        assert!(err(&model(dead, vec![w("W", 2, 3)], x(), value_info("y", &[1, 3]))).contains("node 'lonely'"));
         // Stored size disagrees with the declared shape; non-finite initializer.
         let bad = init("W", &[2, 3], &[1.0; 5], Store::F32);
-        assert!(err(&model(
-            vec![node("MatMul", "m", &["x", "W"], "y")],
-            vec![bad],
-            x(),
-            value_info("y", &[1, 3])
-        ))
-        .contains("stores 5"));
+        assert!(
+            err(&model(vec![node("MatMul", "m", &["x", "W"], "y")], vec![bad], x(), value_info("y", &[1, 3])))
+                .contains("stores 5")
+        );
         let nan = init("W", &[2, 1], &[1.0, f64::NAN], Store::RawF32);
-        assert!(err(&model(
-            vec![node("MatMul", "m", &["x", "W"], "y")],
-            vec![nan],
-            x(),
-            value_info("y", &[1, 1])
-        ))
-        .contains("non-finite"));
+        assert!(
+            err(&model(vec![node("MatMul", "m", &["x", "W"], "y")], vec![nan], x(), value_info("y", &[1, 1])))
+                .contains("non-finite")
+        );
     }
 
     #[test]

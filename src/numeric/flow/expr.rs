@@ -1,0 +1,157 @@
+//! Right-hand-side expressions and their evaluation on Taylor models.
+
+use crate::numeric::interval::Interval;
+use crate::numeric::taylor::{TaylorModel, TmError, Univariate};
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// An expression over states `x_i`, inputs `u_j` (constant over a control step) and
+/// parameters `p_k` (constant, uncertain).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Expr {
+    /// A real constant.
+    Const(f64),
+    /// State `x_i`.
+    State(usize),
+    /// Input `u_j`.
+    Input(usize),
+    /// Parameter `p_k`.
+    Param(usize),
+    /// `-a`.
+    Neg(Box<Expr>),
+    /// `a + b`.
+    Add(Box<Expr>, Box<Expr>),
+    /// `a - b`.
+    Sub(Box<Expr>, Box<Expr>),
+    /// `a * b`.
+    Mul(Box<Expr>, Box<Expr>),
+    /// `a / b`.
+    Div(Box<Expr>, Box<Expr>),
+    /// `a^n`, `n >= 0`.
+    Pow(Box<Expr>, u32),
+    /// `f(a)` for a univariate function.
+    Apply(Univariate, Box<Expr>),
+}
+
+/// Values of the leaves during evaluation.
+pub(crate) struct Env<'a> {
+    pub(crate) states: &'a [TaylorModel],
+    pub(crate) inputs: &'a [TaylorModel],
+    pub(crate) params: &'a [TaylorModel],
+}
+
+impl Expr {
+    /// `x_i`.
+    pub fn state(i: usize) -> Expr {
+        Expr::State(i)
+    }
+    /// `u_j`.
+    pub fn input(j: usize) -> Expr {
+        Expr::Input(j)
+    }
+    /// `p_k`.
+    pub fn param(k: usize) -> Expr {
+        Expr::Param(k)
+    }
+    /// A constant.
+    pub fn constant(c: f64) -> Expr {
+        Expr::Const(c)
+    }
+    /// `self^n`.
+    pub fn pow(self, n: u32) -> Expr {
+        Expr::Pow(Box::new(self), n)
+    }
+    /// `f(self)`.
+    pub fn apply(self, f: Univariate) -> Expr {
+        Expr::Apply(f, Box::new(self))
+    }
+    /// `sin(self)`.
+    pub fn sin(self) -> Expr {
+        self.apply(Univariate::Sin)
+    }
+    /// `cos(self)`.
+    pub fn cos(self) -> Expr {
+        self.apply(Univariate::Cos)
+    }
+    /// `exp(self)`.
+    pub fn exp(self) -> Expr {
+        self.apply(Univariate::Exp)
+    }
+    /// `tanh(self)`.
+    pub fn tanh(self) -> Expr {
+        self.apply(Univariate::Tanh)
+    }
+
+    /// Largest state, input and parameter index used, plus one each.
+    pub fn arity(&self) -> (usize, usize, usize) {
+        match self {
+            Expr::Const(_) => (0, 0, 0),
+            Expr::State(i) => (i + 1, 0, 0),
+            Expr::Input(j) => (0, j + 1, 0),
+            Expr::Param(k) => (0, 0, k + 1),
+            Expr::Neg(a) | Expr::Pow(a, _) | Expr::Apply(_, a) => a.arity(),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                let (x, y) = (a.arity(), b.arity());
+                (x.0.max(y.0), x.1.max(y.1), x.2.max(y.2))
+            }
+        }
+    }
+
+    /// Models the expression for every leaf value modelled by `env` (indices must be in
+    /// range: checked once by the caller via [`Expr::arity`]). Sound under rounding.
+    pub(crate) fn eval_tm(&self, env: &Env<'_>, like: &TaylorModel) -> Result<TaylorModel, TmError> {
+        let leaf = |v: &[TaylorModel], i: usize| v.get(i).cloned().ok_or(TmError::BadVariable { index: i });
+        match self {
+            Expr::Const(c) => TaylorModel::constant(like.nvars(), like.order(), Interval::point(*c)),
+            Expr::State(i) => leaf(env.states, *i),
+            Expr::Input(j) => leaf(env.inputs, *j),
+            Expr::Param(k) => leaf(env.params, *k),
+            Expr::Neg(a) => Ok(a.eval_tm(env, like)?.neg()),
+            Expr::Add(a, b) => a.eval_tm(env, like)?.add(&b.eval_tm(env, like)?),
+            Expr::Sub(a, b) => a.eval_tm(env, like)?.sub(&b.eval_tm(env, like)?),
+            Expr::Mul(a, b) => match (a.as_ref(), b.as_ref()) {
+                (Expr::Const(c), e) | (e, Expr::Const(c)) => Ok(e.eval_tm(env, like)?.mul_scalar(*c)),
+                _ => a.eval_tm(env, like)?.mul(&b.eval_tm(env, like)?),
+            },
+            Expr::Div(a, b) => match b.as_ref() {
+                Expr::Const(c) => {
+                    let r = Interval::ONE.checked_div(Interval::point(*c)).map_err(|_| TmError::DivByZero)?;
+                    Ok(a.eval_tm(env, like)?.mul_interval(r))
+                }
+                _ => a.eval_tm(env, like)?.div(&b.eval_tm(env, like)?),
+            },
+            Expr::Pow(a, n) => a.eval_tm(env, like)?.powi_nonneg(*n),
+            Expr::Apply(f, a) => a.eval_tm(env, like)?.compose(*f),
+        }
+    }
+}
+
+impl Add for Expr {
+    type Output = Expr;
+    fn add(self, rhs: Expr) -> Expr {
+        Expr::Add(Box::new(self), Box::new(rhs))
+    }
+}
+impl Sub for Expr {
+    type Output = Expr;
+    fn sub(self, rhs: Expr) -> Expr {
+        Expr::Sub(Box::new(self), Box::new(rhs))
+    }
+}
+impl Mul for Expr {
+    type Output = Expr;
+    fn mul(self, rhs: Expr) -> Expr {
+        Expr::Mul(Box::new(self), Box::new(rhs))
+    }
+}
+impl Neg for Expr {
+    type Output = Expr;
+    fn neg(self) -> Expr {
+        Expr::Neg(Box::new(self))
+    }
+}
+impl Div for Expr {
+    type Output = Expr;
+    fn div(self, rhs: Expr) -> Expr {
+        Expr::Div(Box::new(self), Box::new(rhs))
+    }
+}

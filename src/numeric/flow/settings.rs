@@ -1,0 +1,93 @@
+//! Flowpipe settings and errors.
+
+use crate::numeric::taylor::TmError;
+use std::fmt;
+
+/// Tuning of the validated integrator. All choices affect tightness and speed only,
+/// never soundness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowSettings {
+    /// Truncation order of the Taylor models (in cell variables and time jointly).
+    pub order: u32,
+    /// Largest sub-step.
+    pub max_step: f64,
+    /// Smallest sub-step tried before giving up.
+    pub min_step: f64,
+    /// Size of the first remainder guess (symmetric, per state).
+    pub initial_remainder: f64,
+    /// How many times a remainder guess is inflated before the step is halved.
+    pub max_inflations: u32,
+    /// How many contraction sweeps refine a verified remainder.
+    pub refinements: u32,
+    /// A verified remainder wider than this (in any state) counts as a failure and the
+    /// step is halved.
+    pub max_remainder_width: f64,
+    /// Coefficients with magnitude at most this move into the remainder.
+    pub cutoff: f64,
+    /// Domain reductions of the linear dominated bounder used for segment hulls
+    /// (0: term-wise bound only, cheapest).
+    pub hull_ldb_iterations: usize,
+}
+
+impl Default for FlowSettings {
+    fn default() -> Self {
+        FlowSettings {
+            order: 6,
+            max_step: 0.05,
+            min_step: 1e-6,
+            initial_remainder: 1e-12,
+            max_inflations: 12,
+            refinements: 3,
+            max_remainder_width: 1e6,
+            cutoff: 1e-18,
+            hull_ldb_iterations: 3,
+        }
+    }
+}
+
+/// Why a flowpipe could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FlowError {
+    /// Initial set, inputs or parameters do not match the right-hand side.
+    Dimension {
+        /// What was expected.
+        expected: usize,
+        /// What was given.
+        got: usize,
+        /// Which argument.
+        what: &'static str,
+    },
+    /// Bad settings (non-positive steps or horizon, NaN).
+    Settings(&'static str),
+    /// Evaluating the right-hand side on Taylor models failed (e.g. `sqrt` of a range
+    /// reaching zero, division by a range containing zero).
+    Model(TmError),
+    /// No remainder could be verified even at the minimum step.
+    NotVerified {
+        /// Relative time at which integration stopped.
+        at: f64,
+        /// Last step size tried.
+        step: f64,
+    },
+}
+
+impl fmt::Display for FlowError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FlowError::Dimension { expected, got, what } => write!(f, "{what}: expected {expected}, got {got}"),
+            FlowError::Settings(s) => write!(f, "bad flowpipe settings: {s}"),
+            FlowError::Model(e) => write!(f, "right-hand side evaluation: {e}"),
+            FlowError::NotVerified { at, step } => {
+                write!(f, "remainder not verified at t = {at} with step {step}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for FlowError {}
+
+impl From<TmError> for FlowError {
+    fn from(e: TmError) -> Self {
+        FlowError::Model(e)
+    }
+}

@@ -1,0 +1,137 @@
+//! Linear dominated bounder (Makino & Berz): shrinks the domain towards the minimiser
+//! of the linear part and bounds there.
+//!
+//! Argument (lower bound; the upper bound is the lower bound of `-p`): let `z*` be a
+//! global minimiser of `p` over `[-1, 1]^n` and suppose `z*` lies in the current box
+//! `D = c + r [-1, 1]^n`. Re-expanded on `D`, `p(c + r w) in q(w) + E` with
+//! `q = q0 + sum a_i w_i + H(w)`. For any point `v` of `D`, `min p <= u := p(v)`. At the
+//! minimiser, `u >= q0 - sum |a_j| + sum |a_j| d_j + lo(H) + lo(E)`, where `d_j >= 0` is
+//! the distance of `w*_j` from the endpoint minimising `a_j w_j`. Hence
+//! `d_i <= slack / |a_i|` with `slack = u - (q0 - sum |a_j|) - lo(H) - lo(E)`, and `z*`
+//! stays in the shrunk box. Every box's lower bound `q0 - sum |a_j| + lo(H) + lo(E)` is a
+//! lower bound of `min p`. All quantities are computed with outward rounding.
+
+use super::monomial;
+use super::polynomial::Polynomial;
+use super::{TaylorModel, TmError};
+use crate::numeric::interval::Interval;
+use crate::numeric::rounding::{add_up, div_up, sub_up};
+
+impl Polynomial {
+    /// `p(c + r w)` for the box `dom` (`c`, `r` per variable), as a Taylor model in `w`.
+    fn shifted(&self, dom: &[Interval]) -> Result<TaylorModel, TmError> {
+        let n = self.nvars;
+        let order = self.degree().max(1);
+        let max_e = order as usize;
+        let mut powers: Vec<Vec<TaylorModel>> = Vec::with_capacity(n);
+        for (v, d) in dom.iter().enumerate() {
+            let c = d.mid();
+            let r = sub_up(d.hi(), c).max(sub_up(c, d.lo()));
+            let z = TaylorModel::variable(n, order, v)?.mul_scalar(r).add_interval(Interval::point(c));
+            let mut pw = vec![TaylorModel::constant(n, order, Interval::ONE)?];
+            for e in 1..=max_e {
+                pw.push(pw[e - 1].mul(&z)?);
+            }
+            powers.push(pw);
+        }
+        let mut acc = TaylorModel::constant(n, order, Interval::ZERO)?;
+        for &(m, coef) in &self.terms {
+            let mut t = TaylorModel::constant(n, order, Interval::point(coef))?;
+            for (v, pw) in powers.iter().enumerate() {
+                let e = monomial::exponent(m, v) as usize;
+                if e > 0 {
+                    t = t.mul(&pw[e])?;
+                }
+            }
+            acc = acc.add(&t)?;
+        }
+        Ok(acc)
+    }
+
+    /// A lower bound of the polynomial's minimum over `[-1, 1]^n` (see module docs).
+    fn ldb_lower(&self, iterations: usize) -> f64 {
+        let n = self.nvars;
+        let mut best = self.bound().lo();
+        let mut dom = vec![Interval::UNIT; n];
+        for _ in 0..iterations {
+            let Ok(q) = self.shifted(&dom) else { return best };
+            let mut lin = vec![0.0f64; n];
+            let mut rest = Vec::with_capacity(q.poly.terms.len());
+            let mut q0 = Interval::ZERO;
+            for &(m, c) in &q.poly.terms {
+                match monomial::degree(m) {
+                    0 => q0 = Interval::point(c),
+                    1 => {
+                        if let Some(v) = (0..n).find(|&v| monomial::exponent(m, v) == 1) {
+                            lin[v] = c;
+                        }
+                    }
+                    _ => rest.push((m, c)),
+                }
+            }
+            let h = Polynomial { nvars: n, terms: rest }.bound();
+            let abs_sum = lin.iter().fold(Interval::ZERO, |acc, a| acc + Interval::point(a.abs()));
+            let lmin = q0 - abs_sum;
+            let lower = lmin + Interval::point(h.lo()) + Interval::point(q.rem.lo());
+            best = best.max(lower.lo());
+            // u: value of p at the vertex of `dom` minimising the linear part
+            let vertex: Vec<Interval> =
+                dom.iter().zip(&lin).map(|(d, a)| Interval::point(if *a > 0.0 { d.lo() } else { d.hi() })).collect();
+            let u = self.eval_interval(&vertex).hi();
+            let slack = sub_up(sub_up(sub_up(u, lmin.lo()), h.lo()), q.rem.lo());
+            if !slack.is_finite() || slack < 0.0 {
+                return best;
+            }
+            let mut shrunk = false;
+            for v in 0..n {
+                let a = lin[v].abs();
+                if a == 0.0 {
+                    continue;
+                }
+                let w = div_up(slack, a); // width in w-coordinates
+                if w.is_nan() || w >= 2.0 {
+                    continue;
+                }
+                let d = dom[v];
+                let c = d.mid();
+                let r = sub_up(d.hi(), c).max(sub_up(c, d.lo()));
+                let reach = crate::numeric::rounding::mul_up(w, r);
+                let new = if lin[v] > 0.0 {
+                    Interval::from_bounds(d.lo(), add_up(d.lo(), reach))
+                } else {
+                    Interval::from_bounds(crate::numeric::rounding::sub_down(d.hi(), reach), d.hi())
+                };
+                if let Some(x) = new.intersect(d) {
+                    shrunk |= x != d;
+                    dom[v] = x;
+                }
+            }
+            if !shrunk {
+                break;
+            }
+        }
+        best
+    }
+
+    /// Encloses the range over `[-1, 1]^n` by the linear dominated bounder with up to
+    /// `iterations` domain reductions per side, intersected with [`Polynomial::bound`].
+    /// Sound under rounding.
+    pub fn bound_ldb(&self, iterations: usize) -> Interval {
+        if self.degree() <= 1 || iterations == 0 {
+            return self.bound(); // exact up to rounding for affine polynomials
+        }
+        let lo = self.ldb_lower(iterations);
+        let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
+        let hi = -neg.ldb_lower(iterations);
+        let b = self.bound();
+        Interval::from_bounds(lo, hi).intersect(b).unwrap_or(b)
+    }
+}
+
+impl TaylorModel {
+    /// Encloses the range of every modelled function over the domain, with the linear
+    /// dominated bounder on the polynomial part. Sound under rounding.
+    pub fn bound_ldb(&self, iterations: usize) -> Interval {
+        self.poly.bound_ldb(iterations) + self.rem
+    }
+}

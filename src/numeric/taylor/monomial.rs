@@ -1,0 +1,47 @@
+//! Packed monomial exponents: byte `i` (for `i < 15`) holds the exponent of variable
+//! `i`, the top byte holds the total degree. Adding two keys multiplies the monomials
+//! (no carry while degrees stay below 128, guaranteed by orders `<= MAX_ORDER`). Key
+//! order is graded (total degree first).
+
+use crate::numeric::interval::Interval;
+
+/// Packed exponents of one monomial.
+pub(crate) type Mono = u128;
+
+/// Largest number of variables of a Taylor model.
+pub const MAX_VARS: usize = 15;
+/// Largest truncation order.
+pub(crate) const MAX_ORDER: u32 = 100;
+
+const DEGREE_SHIFT: u32 = 120;
+
+/// Total degree of `m`.
+pub(crate) fn degree(m: Mono) -> u32 {
+    (m >> DEGREE_SHIFT) as u32
+}
+
+/// Exponent of variable `var` in `m`.
+pub(crate) fn exponent(m: Mono, var: usize) -> u32 {
+    ((m >> (8 * var)) & 0xff) as u32
+}
+
+/// The monomial `z_var` (degree one).
+pub(crate) fn unit(var: usize) -> Mono {
+    (1u128 << (8 * var)) | (1u128 << DEGREE_SHIFT)
+}
+
+/// `m` with the exponent of `var` set to zero.
+pub(crate) fn without(m: Mono, var: usize) -> Mono {
+    let e = exponent(m, var) as u128;
+    m - (e << (8 * var)) - (e << DEGREE_SHIFT)
+}
+
+/// Exact range of the monomial over `[-1, 1]^n`.
+pub(crate) fn range(m: Mono) -> Interval {
+    if m == 0 {
+        return Interval::ONE;
+    }
+    let exps = m & ((1u128 << DEGREE_SHIFT) - 1);
+    let all_even = (0..MAX_VARS).all(|v| ((exps >> (8 * v)) & 1) == 0);
+    if all_even { Interval::from_bounds(0.0, 1.0) } else { Interval::UNIT }
+}
