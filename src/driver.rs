@@ -32,10 +32,7 @@ fn print_diagnostics(checked: &Checked, format: Format) {
             let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
             let warnings = checked.diagnostics.len() - errors;
             if errors > 0 {
-                let _ = writeln!(
-                    err,
-                    "error: {errors} error(s), {warnings} warning(s); nothing was compiled"
-                );
+                let _ = writeln!(err, "error: {errors} error(s), {warnings} warning(s); nothing was compiled");
             }
         }
     }
@@ -64,11 +61,7 @@ pub fn plan(spec: &Path, out: Option<&Path>, format: Format) -> ExitCode {
     if checked.has_errors() {
         return ExitCode::from(EXIT_SPEC_ERRORS);
     }
-    let plan = crate::plan::build(
-        &checked.model,
-        &checked.sources,
-        &spec.display().to_string(),
-    );
+    let plan = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
     let text = match serde_json::to_string_pretty(&plan) {
         Ok(t) => t,
         Err(e) => {
@@ -108,7 +101,9 @@ pub fn net(file: &Path, format: Option<&str>, activation: Option<&str>, eval: Op
     let act = match activation.map(|a| (a, ReachnnActivation::from_word(a))) {
         None => None,
         Some((_, Some(a))) => Some(a),
-        Some((a, None)) => return fail(format!("unknown activation `{a}` (relu, tanh, sigmoid, linear, or e.g. relu_tanh)")),
+        Some((a, None)) => {
+            return fail(format!("unknown activation `{a}` (relu, tanh, sigmoid, linear, or e.g. relu_tanh)"));
+        }
     };
     let bytes = match crate::check::Files::read(&DiskFiles, file) {
         Ok(b) => b,

@@ -6,11 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "hnnc",
-    version,
-    about = "Specify and verify neural-network planners"
-)]
+#[command(name = "hnnc", version, about = "Specify and verify neural-network planners")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -68,11 +64,7 @@ fn format(f: FormatArg) -> Format {
 fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
-        Command::Plan {
-            spec,
-            output,
-            format: f,
-        } => driver::plan(&spec, output.as_deref(), format(f)),
+        Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
         Command::Lsp => driver::lsp(),
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())

@@ -27,23 +27,10 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
 #[test]
 fn the_shipped_example_checks_and_plans() {
     let out = hnnc(&["check", "specs/examples/cart.hnn"], &[]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let dir = temp_dir("plan");
     let plan_path = dir.join("plan.json");
-    let out = hnnc(
-        &[
-            "plan",
-            "specs/examples/cart.hnn",
-            "-o",
-            &plan_path.display().to_string(),
-        ],
-        &[],
-    );
+    let out = hnnc(&["plan", "specs/examples/cart.hnn", "-o", &plan_path.display().to_string()], &[]);
     assert_eq!(out.status.code(), Some(0));
     let text = std::fs::read_to_string(&plan_path).unwrap_or_default();
     let plan: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
@@ -51,9 +38,7 @@ fn the_shipped_example_checks_and_plans() {
     assert_eq!(plan["plans"][0]["scenario_plan"]["horizon_steps"], 50);
     assert_eq!(plan["plans"][0]["scenario_plan"]["reach"][0]["step"], 50);
     assert_eq!(plan["plans"][0]["networks"][0]["inputs"], 2);
-    let sha = plan["plans"][0]["networks"][0]["sha256"]
-        .as_str()
-        .unwrap_or_default();
+    let sha = plan["plans"][0]["networks"][0]["sha256"].as_str().unwrap_or_default();
     assert_eq!(sha.len(), 64);
     // The plan reads back into the typed schema.
     let typed: Result<hnnc::plan::PlanFile, _> = serde_json::from_str(&text);
@@ -66,10 +51,7 @@ fn errors_exit_2_and_json_lists_them() {
     let dir = temp_dir("json");
     let spec = dir.join("bad.hnn");
     std::fs::write(&spec, "system S {\n    state x: m\n    der x = y\n}\n").unwrap_or_default();
-    let out = hnnc(
-        &["check", &spec.display().to_string(), "--format", "json"],
-        &[],
-    );
+    let out = hnnc(&["check", &spec.display().to_string(), "--format", "json"], &[]);
     assert_eq!(out.status.code(), Some(2));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
     assert_eq!(doc["format"], "hnnc-diagnostics");
@@ -80,10 +62,7 @@ fn errors_exit_2_and_json_lists_them() {
     assert_eq!(d["primary"]["start_pos"]["column"], 13);
     let human = hnnc(&["check", &spec.display().to_string()], &[]);
     let stderr = String::from_utf8_lossy(&human.stderr);
-    assert!(
-        stderr.contains("error[E0101]: unknown name `y`"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("error[E0101]: unknown name `y`"), "{stderr}");
     let plan = hnnc(&["plan", &spec.display().to_string()], &[]);
     assert_eq!(plan.status.code(), Some(2));
     assert!(plan.stdout.is_empty());
@@ -93,25 +72,14 @@ fn errors_exit_2_and_json_lists_them() {
 #[test]
 fn hnn_stdlib_overrides_the_standard_library() {
     let dir = temp_dir("stdlib");
-    std::fs::write(
-        dir.join("plants.hnn"),
-        "system Point { state x; input u in [-1, 1]; der x = u }\n",
-    )
-    .unwrap_or_default();
+    std::fs::write(dir.join("plants.hnn"), "system Point { state x; input u in [-1, 1]; der x = u }\n")
+        .unwrap_or_default();
     let spec = dir.join("uses.hnn");
-    std::fs::write(
-        &spec,
-        "import std.plants\nscenario S for Point { initial { x = 0 }; horizon 1 s }\n",
-    )
-    .unwrap_or_default();
+    std::fs::write(&spec, "import std.plants\nscenario S for Point { initial { x = 0 }; horizon 1 s }\n")
+        .unwrap_or_default();
     let spec_s = spec.display().to_string();
     let dir_s = dir.display().to_string();
-    assert_eq!(
-        hnnc(&["check", &spec_s], &[("HNN_STDLIB", &dir_s)])
-            .status
-            .code(),
-        Some(0)
-    );
+    assert_eq!(hnnc(&["check", &spec_s], &[("HNN_STDLIB", &dir_s)]).status.code(), Some(0));
     let without = hnnc(&["check", &spec_s], &[]);
     assert_eq!(without.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&without.stderr).contains("E0104"));
@@ -131,12 +99,7 @@ fn the_standard_vehicles_check() {
     )
     .unwrap_or_default();
     let out = hnnc(&["check", &spec.display().to_string()], &[]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -159,7 +122,10 @@ fn net_shows_and_evaluates_a_network() {
     };
     assert!((eval("-0.2,0.1") - 0.05).abs() < 1e-12);
     assert_eq!(eval("3,0"), -1.0);
-    assert_eq!(hnnc(&["net", "specs/examples/nets/saturated_feedback.json", "--eval", "1"], &[]).status.code(), Some(2));
+    assert_eq!(
+        hnnc(&["net", "specs/examples/nets/saturated_feedback.json", "--eval", "1"], &[]).status.code(),
+        Some(2)
+    );
     assert_eq!(hnnc(&["net", "no/such.json"], &[]).status.code(), Some(2));
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use hnnc::check::{check_file, Checked, MemFiles};
+use hnnc::check::{Checked, MemFiles, check_file};
 use hnnc::diag::Code;
 use proptest::prelude::*;
 use std::path::Path;
@@ -23,27 +23,17 @@ fn codes(c: &Checked) -> Vec<Code> {
 }
 
 fn assert_code(c: &Checked, code: Code) {
-    assert!(
-        codes(c).contains(&code),
-        "expected {code:?}, got {:?}",
-        codes(c)
-    );
+    assert!(codes(c).contains(&code), "expected {code:?}, got {:?}", codes(c));
 }
 
 #[test]
 fn invalid_utf8() {
-    assert_code(
-        &check_bytes(b"system A { state x\xff\xfe }", &[]),
-        Code::InvalidUtf8,
-    );
+    assert_code(&check_bytes(b"system A { state x\xff\xfe }", &[]), Code::InvalidUtf8);
 }
 
 #[test]
 fn binary_file() {
-    let bytes: Vec<u8> = (0..4096u32)
-        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
-        .chain([0u8])
-        .collect();
+    let bytes: Vec<u8> = (0..4096u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).chain([0u8]).collect();
     assert_code(&check_bytes(&bytes, &[]), Code::BinaryFile);
 }
 
@@ -64,10 +54,7 @@ fn long_operator_chains() {
     let powers = format!("const c = 2{}", "^2".repeat(100_000));
     assert_code(&check_bytes(powers.as_bytes(), &[]), Code::TooDeep);
     let calls = format!("const c = {}1{}", "abs(".repeat(60), ")".repeat(60));
-    assert!(
-        !check_bytes(calls.as_bytes(), &[]).has_errors(),
-        "60 nested calls are fine"
-    );
+    assert!(!check_bytes(calls.as_bytes(), &[]).has_errors(), "60 nested calls are fine");
 }
 
 #[test]
@@ -79,7 +66,8 @@ fn huge_numbers() {
 
 #[test]
 fn nan_and_inf_in_network_files() {
-    let spec = b"system S { state x; input u; der x = u }\nnetwork n = \"n.json\"\nplanner P for S { every 1 s; u = n(x) }";
+    let spec =
+        b"system S { state x; input u; der x = u }\nnetwork n = \"n.json\"\nplanner P for S { every 1 s; u = n(x) }";
     for bad in ["NaN", "Infinity", "1e400"] {
         let json = format!(
             r#"{{"format":"hnnc-network","version":1,"inputs":1,"layers":[{{"weights":[[{bad}]],"bias":[0],"activation":"linear"}}]}}"#
@@ -88,11 +76,9 @@ fn nan_and_inf_in_network_files() {
         assert_code(&c, Code::NetworkMalformed);
     }
     let polar = "1\n1\n0\nAffine\nnan\n0\n0\n1\n";
-    let spec2 = b"system S { state x; input u; der x = u }\nnetwork n = \"n.polar\"\nplanner P for S { every 1 s; u = n(x) }";
-    assert_code(
-        &check_bytes(spec2, &[("n.polar", polar.into())]),
-        Code::NetworkMalformed,
-    );
+    let spec2 =
+        b"system S { state x; input u; der x = u }\nnetwork n = \"n.polar\"\nplanner P for S { every 1 s; u = n(x) }";
+    assert_code(&check_bytes(spec2, &[("n.polar", polar.into())]), Code::NetworkMalformed);
 }
 
 #[test]
@@ -109,26 +95,13 @@ fn many_items_are_all_checked() {
         spec.push_str(&format!("const c{i} = {i} * unknown{i}\n"));
     }
     let c = check_bytes(spec.as_bytes(), &[]);
-    assert_eq!(
-        codes(&c)
-            .iter()
-            .filter(|k| **k == Code::UnknownName)
-            .count(),
-        2_000
-    );
+    assert_eq!(codes(&c).iter().filter(|k| **k == Code::UnknownName).count(), 2_000);
 }
 
 #[test]
 fn unterminated_things() {
-    assert_code(
-        &check_bytes(b"system A { state x } /* never closed", &[]),
-        Code::UnterminatedComment,
-    );
-    assert!(check_bytes(
-        b"network n = \"no closing quote\nsystem A { state x; der x = 0 }",
-        &[]
-    )
-    .has_errors());
+    assert_code(&check_bytes(b"system A { state x } /* never closed", &[]), Code::UnterminatedComment);
+    assert!(check_bytes(b"network n = \"no closing quote\nsystem A { state x; der x = 0 }", &[]).has_errors());
     assert_code(&check_bytes(b"system A { state x", &[]), Code::Unclosed);
     assert_code(&check_bytes(b"system A { state x }}", &[]), Code::Unmatched);
 }
@@ -139,35 +112,19 @@ fn the_binary_exits_2_without_a_backtrace() {
     let _ = std::fs::create_dir_all(&dir);
     let cases: [(&str, Vec<u8>); 3] = [
         ("utf8.hnn", b"system \xff".to_vec()),
-        (
-            "deep.hnn",
-            format!("const c = {}", "(".repeat(50_000)).into_bytes(),
-        ),
-        (
-            "garbage.hnn",
-            (0..10_000u32).map(|i| (i * 7919 % 251) as u8).collect(),
-        ),
+        ("deep.hnn", format!("const c = {}", "(".repeat(50_000)).into_bytes()),
+        ("garbage.hnn", (0..10_000u32).map(|i| (i * 7919 % 251) as u8).collect()),
     ];
     for (name, bytes) in cases {
         let path = dir.join(name);
         std::fs::write(&path, bytes).unwrap_or_default();
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc"))
-            .arg("check")
-            .arg(&path)
-            .output();
-        let Ok(out) = out else {
-            panic!("could not run hnnc")
-        };
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc")).arg("check").arg(&path).output();
+        let Ok(out) = out else { panic!("could not run hnnc") };
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
-        assert!(
-            !stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"),
-            "{name}: {stderr}"
-        );
+        assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "{name}: {stderr}");
     }
-    let missing = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc"))
-        .args(["check", "no/such/file.hnn"])
-        .output();
+    let missing = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc")).args(["check", "no/such/file.hnn"]).output();
     assert_eq!(missing.ok().and_then(|o| o.status.code()), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }

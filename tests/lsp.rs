@@ -4,7 +4,7 @@
 
 mod common;
 
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
@@ -105,7 +105,10 @@ fn diagnostics_hover_definition_symbols_shutdown() {
     assert!(init["result"]["capabilities"]["hoverProvider"].as_bool().unwrap_or(false), "{init}");
     c.notify("initialized", json!({}));
 
-    c.notify("textDocument/didOpen", json!({"textDocument": {"uri": uri, "languageId": "hnn", "version": 1, "text": bad}}));
+    c.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": uri, "languageId": "hnn", "version": 1, "text": bad}}),
+    );
     let diags = c.diagnostics(&uri);
     assert_eq!(diags.len(), 1, "{diags:?}");
     assert_eq!(diags[0]["code"], "E0101");
@@ -114,7 +117,10 @@ fn diagnostics_hover_definition_symbols_shutdown() {
     assert!(units(head) < head.len(), "the test needs non-ASCII text");
     assert!(diags[0]["message"].as_str().unwrap_or("").contains("did you mean `v`?"));
 
-    c.notify("textDocument/didChange", json!({"textDocument": {"uri": uri, "version": 2}, "contentChanges": [{"text": good}]}));
+    c.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 2}, "contentChanges": [{"text": good}]}),
+    );
     assert!(c.diagnostics(&uri).is_empty());
 
     // Hover on the network's use in line 3: its file, format and arity, and its doc.
@@ -127,20 +133,30 @@ fn diagnostics_hover_definition_symbols_shutdown() {
     assert_eq!(def["result"]["range"]["start"], json!({"line": 2, "character": 8}), "{def}");
     // Definition of the system name goes into the standard library file.
     let sys_col = "planner P for ".len();
-    let def = c.request("textDocument/definition", json!({"textDocument": {"uri": uri}, "position": {"line": 3, "character": sys_col + 2}}));
+    let def = c.request(
+        "textDocument/definition",
+        json!({"textDocument": {"uri": uri}, "position": {"line": 3, "character": sys_col + 2}}),
+    );
     assert!(def["result"]["uri"].as_str().unwrap_or("").ends_with("stdlib/vehicles.hnn"), "{def}");
     // Hover on a state: its unit and doc from the stdlib.
     let x_col = units(head) + "k(".len();
-    let hover = c.request("textDocument/hover", json!({"textDocument": {"uri": uri}, "position": {"line": 3, "character": x_col}}));
+    let hover = c.request(
+        "textDocument/hover",
+        json!({"textDocument": {"uri": uri}, "position": {"line": 3, "character": x_col}}),
+    );
     let text = hover["result"]["contents"]["value"].as_str().unwrap_or("").to_string();
     assert!(text.contains("state x: m") && text.contains("position"), "{text}");
 
     let symbols = c.request("textDocument/documentSymbol", json!({"textDocument": {"uri": uri}}));
-    let names: Vec<&str> = symbols["result"].as_array().map_or(vec![], |a| a.iter().filter_map(|s| s["name"].as_str()).collect());
+    let names: Vec<&str> =
+        symbols["result"].as_array().map_or(vec![], |a| a.iter().filter_map(|s| s["name"].as_str()).collect());
     assert_eq!(names, ["k", "P"]);
 
     // A document full of garbage never kills the server.
-    c.notify("textDocument/didChange", json!({"textDocument": {"uri": uri, "version": 3}, "contentChanges": [{"text": "system {{{{ ((( \u{0}"}]}));
+    c.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 3}, "contentChanges": [{"text": "system {{{{ ((( \u{0}"}]}),
+    );
     assert!(!c.diagnostics(&uri).is_empty());
 
     let shutdown = c.request("shutdown", Value::Null);

@@ -17,31 +17,15 @@ fn checked(name: &str) -> hnnc::check::Checked {
 fn reference_copies_match_the_design_document() {
     let doc = root().join("../shared/design/language.md");
     let Ok(text) = std::fs::read_to_string(&doc) else {
-        eprintln!(
-            "skipped: {} is absent (a user's clone has no shared/)",
-            doc.display()
-        );
+        eprintln!("skipped: {} is absent (a user's clone has no shared/)", doc.display());
         return;
     };
-    let blocks: Vec<&str> = text
-        .split("```hnn\n")
-        .skip(1)
-        .filter_map(|b| b.split("```").next())
-        .collect();
-    for (block, name) in blocks
-        .iter()
-        .zip(["left_turn", "highway_merging", "reach_benchmark"])
-    {
-        let copy = std::fs::read_to_string(root().join(format!("tests/reference/{name}.hnn")))
-            .unwrap_or_default();
-        assert_eq!(
-            *block, copy,
-            "tests/reference/{name}.hnn differs from language.md"
-        );
+    let blocks: Vec<&str> = text.split("```hnn\n").skip(1).filter_map(|b| b.split("```").next()).collect();
+    for (block, name) in blocks.iter().zip(["left_turn", "highway_merging", "reach_benchmark"]) {
+        let copy = std::fs::read_to_string(root().join(format!("tests/reference/{name}.hnn"))).unwrap_or_default();
+        assert_eq!(*block, copy, "tests/reference/{name}.hnn differs from language.md");
     }
-    assert!(blocks
-        .get(3)
-        .is_some_and(|b| b.contains("train Hierarchical from Expert on TrainingSet")));
+    assert!(blocks.get(3).is_some_and(|b| b.contains("train Hierarchical from Expert on TrainingSet")));
 }
 
 #[test]
@@ -51,18 +35,10 @@ fn left_turn_means_what_it_says() {
     assert_eq!(m.systems[0].states.len(), 5);
     assert_eq!(m.verifies.len(), 3);
     let hier = &m.planners[1];
-    let Control::Hierarchical {
-        selection: Selection::Rules { rules },
-        modes,
-        ..
-    } = &hier.control
-    else {
+    let Control::Hierarchical { selection: Selection::Rules { rules }, modes, .. } = &hier.control else {
         panic!("Hierarchical should be hierarchical")
     };
-    assert_eq!(
-        modes.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(),
-        ["stop", "yield", "proceed"]
-    );
+    assert_eq!(modes.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(), ["stop", "yield", "proceed"]);
     assert!(rules[2].condition.is_none());
     assert_eq!(m.verifies[0].expect, Some(Expectation::Unsafe));
     assert_eq!(m.verifies[1].trigger, Some(Trigger::Once));
@@ -79,18 +55,8 @@ fn left_turn_means_what_it_says() {
 fn highway_merging_means_what_it_says() {
     let c = checked("highway_merging");
     let m = &c.model;
-    assert_eq!(
-        m.verifies[0].expect,
-        Some(Expectation::NoWindow { window: 0 })
-    );
-    assert_eq!(
-        m.verifies[1].expect,
-        Some(Expectation::Window {
-            window: 0,
-            lo: 80.0,
-            hi: 110.0
-        })
-    );
+    assert_eq!(m.verifies[0].expect, Some(Expectation::NoWindow { window: 0 }));
+    assert_eq!(m.verifies[1].expect, Some(Expectation::Window { window: 0, lo: 80.0, hi: 110.0 }));
     // abs(p1 - p2) <= 19.75 is two rows.
     assert_eq!(m.scenarios[0].windows[0].avoid.constraints.len(), 2);
     assert_eq!(m.verifies[1].horizon_steps, 16);

@@ -15,19 +15,11 @@ use super::model::{BinOp, Bounds, Func};
 pub const TRANSCENDENTAL_ULPS: u32 = 4;
 
 fn down(x: f64) -> f64 {
-    if x.is_finite() {
-        x.next_down()
-    } else {
-        x
-    }
+    if x.is_finite() { x.next_down() } else { x }
 }
 
 fn up(x: f64) -> f64 {
-    if x.is_finite() {
-        x.next_up()
-    } else {
-        x
-    }
+    if x.is_finite() { x.next_up() } else { x }
 }
 
 fn widen(lo: f64, hi: f64, ulps: u32) -> Bounds {
@@ -88,38 +80,19 @@ fn normalise(text: &str) -> Option<(String, i64)> {
 }
 
 pub fn neg(a: Bounds) -> Bounds {
-    Bounds {
-        lo: -a.hi,
-        hi: -a.lo,
-    }
+    Bounds { lo: -a.hi, hi: -a.lo }
 }
 
 pub fn bin(op: BinOp, a: Bounds, b: Bounds) -> Option<Bounds> {
     let r = match op {
-        BinOp::Add => Bounds {
-            lo: add(a.lo, b.lo).0,
-            hi: add(a.hi, b.hi).1,
-        },
-        BinOp::Sub => Bounds {
-            lo: add(a.lo, -b.hi).0,
-            hi: add(a.hi, -b.lo).1,
-        },
-        BinOp::Mul => hull(&[
-            mul(a.lo, b.lo),
-            mul(a.lo, b.hi),
-            mul(a.hi, b.lo),
-            mul(a.hi, b.hi),
-        ]),
+        BinOp::Add => Bounds { lo: add(a.lo, b.lo).0, hi: add(a.hi, b.hi).1 },
+        BinOp::Sub => Bounds { lo: add(a.lo, -b.hi).0, hi: add(a.hi, -b.lo).1 },
+        BinOp::Mul => hull(&[mul(a.lo, b.lo), mul(a.lo, b.hi), mul(a.hi, b.lo), mul(a.hi, b.hi)]),
         BinOp::Div => {
             if b.lo <= 0.0 && b.hi >= 0.0 {
                 return None;
             }
-            hull(&[
-                div(a.lo, b.lo),
-                div(a.lo, b.hi),
-                div(a.hi, b.lo),
-                div(a.hi, b.hi),
-            ])
+            hull(&[div(a.lo, b.lo), div(a.lo, b.hi), div(a.hi, b.lo), div(a.hi, b.hi)])
         }
     };
     (r.lo.is_finite() && r.hi.is_finite()).then_some(r)
@@ -205,50 +178,29 @@ pub fn call(f: Func, args: &[Bounds]) -> Option<Bounds> {
             } else if a.hi <= 0.0 {
                 neg(a)
             } else {
-                Bounds {
-                    lo: 0.0,
-                    hi: a.hi.max(-a.lo),
-                }
+                Bounds { lo: 0.0, hi: a.hi.max(-a.lo) }
             }
         }
-        Func::Min => args.iter().copied().reduce(|x, y| Bounds {
-            lo: x.lo.min(y.lo),
-            hi: x.hi.min(y.hi),
-        })?,
-        Func::Max => args.iter().copied().reduce(|x, y| Bounds {
-            lo: x.lo.max(y.lo),
-            hi: x.hi.max(y.hi),
-        })?,
+        Func::Min => args.iter().copied().reduce(|x, y| Bounds { lo: x.lo.min(y.lo), hi: x.hi.min(y.hi) })?,
+        Func::Max => args.iter().copied().reduce(|x, y| Bounds { lo: x.lo.max(y.lo), hi: x.hi.max(y.hi) })?,
         Func::Clamp => {
             let (lo, hi) = (*args.get(1)?, *args.get(2)?);
-            Bounds {
-                lo: a.lo.max(lo.lo).min(hi.hi),
-                hi: a.hi.max(lo.lo).min(hi.hi),
-            }
+            Bounds { lo: a.lo.max(lo.lo).min(hi.hi), hi: a.hi.max(lo.lo).min(hi.hi) }
         }
         Func::Sqrt => {
             if a.lo < 0.0 {
                 return None;
             }
             let (lo, hi) = (sqrt(a.lo).0, sqrt(a.hi).1);
-            Bounds {
-                lo: lo.max(0.0),
-                hi,
-            }
+            Bounds { lo: lo.max(0.0), hi }
         }
         Func::Exp => {
             let w = widen(a.lo.exp(), a.hi.exp(), TRANSCENDENTAL_ULPS);
-            Bounds {
-                lo: w.lo.max(0.0),
-                hi: w.hi,
-            }
+            Bounds { lo: w.lo.max(0.0), hi: w.hi }
         }
         Func::Tanh => {
             let w = widen(a.lo.tanh(), a.hi.tanh(), TRANSCENDENTAL_ULPS);
-            Bounds {
-                lo: w.lo.max(-1.0),
-                hi: w.hi.min(1.0),
-            }
+            Bounds { lo: w.lo.max(-1.0), hi: w.hi.min(1.0) }
         }
         Func::Sin | Func::Cos => {
             // Constants are points or nearly so: enclose the endpoints, and when the
@@ -260,10 +212,7 @@ pub fn call(f: Func, args: &[Bounds]) -> Option<Bounds> {
                 let (p, q) = (g(a.lo), g(a.hi));
                 let w = widen(p.min(q), p.max(q), TRANSCENDENTAL_ULPS);
                 // Within 1e-3 an extremum adds at most (1e-3)^2/2 to the range.
-                Bounds {
-                    lo: (w.lo - 1e-6).max(-1.0),
-                    hi: (w.hi + 1e-6).min(1.0),
-                }
+                Bounds { lo: (w.lo - 1e-6).max(-1.0), hi: (w.hi + 1e-6).min(1.0) }
             }
         }
     };
@@ -276,13 +225,7 @@ mod tests {
 
     #[test]
     fn exact_decimals_stay_points() {
-        for (t, v) in [
-            ("12", 12.0),
-            ("0.5", 0.5),
-            ("64.25", 64.25),
-            ("1e3", 1000.0),
-            ("0.125", 0.125),
-        ] {
+        for (t, v) in [("12", 12.0), ("0.5", 0.5), ("64.25", 64.25), ("1e3", 1000.0), ("0.125", 0.125)] {
             assert!(decimal(t, v).is_point(), "{t}");
         }
     }
@@ -304,24 +247,13 @@ mod tests {
         let three = bin(BinOp::Mul, tenth, Bounds::point(3.0)).unwrap_or(Bounds::point(0.0));
         assert!(three.lo <= 0.3 && 0.3 <= three.hi);
         // Exact operations stay exact; inexact ones are one ulp wide.
-        assert_eq!(
-            bin(BinOp::Sub, Bounds::point(1.0), Bounds::point(0.0)),
-            Some(Bounds::point(1.0))
-        );
-        assert_eq!(
-            bin(BinOp::Div, Bounds::point(1.0), Bounds::point(4.0)),
-            Some(Bounds::point(0.25))
-        );
-        let third =
-            bin(BinOp::Div, Bounds::point(1.0), Bounds::point(3.0)).unwrap_or(Bounds::point(0.0));
+        assert_eq!(bin(BinOp::Sub, Bounds::point(1.0), Bounds::point(0.0)), Some(Bounds::point(1.0)));
+        assert_eq!(bin(BinOp::Div, Bounds::point(1.0), Bounds::point(4.0)), Some(Bounds::point(0.25)));
+        let third = bin(BinOp::Div, Bounds::point(1.0), Bounds::point(3.0)).unwrap_or(Bounds::point(0.0));
         assert_eq!(third.hi, third.lo.next_up());
-        let sum =
-            bin(BinOp::Add, Bounds::point(1.0), Bounds::point(1e-17)).unwrap_or(Bounds::point(0.0));
+        let sum = bin(BinOp::Add, Bounds::point(1.0), Bounds::point(1e-17)).unwrap_or(Bounds::point(0.0));
         assert!(sum.lo == 1.0 && sum.hi == 1.0f64.next_up());
         assert!(bin(BinOp::Div, Bounds::point(1.0), Bounds { lo: -1.0, hi: 1.0 }).is_none());
-        assert_eq!(
-            powi(Bounds { lo: -2.0, hi: 1.0 }, 2).map(|b| b.lo),
-            Some(0.0)
-        );
+        assert_eq!(powi(Bounds { lo: -2.0, hi: 1.0 }, 2).map(|b| b.lo), Some(0.0));
     }
 }

@@ -1,11 +1,11 @@
 //! Expressions: names resolved, units inferred, constants folded (outward).
 
+use super::Checker;
 use super::bounds;
 use super::model::{BinOp, Bounds, Expr, Func};
 use super::names::{ConstState, Global};
 use super::units::{Dim, Unit};
-use super::Checker;
-use crate::diag::{did_you_mean, Code, Diagnostic, FileId, Span};
+use crate::diag::{Code, Diagnostic, FileId, Span, did_you_mean};
 use crate::syntax::{self as ast, ExprKind};
 
 /// What an expression may refer to, and what it is called in messages.
@@ -53,23 +53,16 @@ enum SysVar {
 
 impl Checker<'_> {
     /// Lowers a constant expression to its interval and unit.
-    pub(super) fn const_expr(
-        &mut self,
-        file: FileId,
-        e: &ast::Expr,
-        what: &'static str,
-    ) -> Option<(Bounds, Dim)> {
+    pub(super) fn const_expr(&mut self, file: FileId, e: &ast::Expr, what: &'static str) -> Option<(Bounds, Dim)> {
         let (ir, dim) = self.lower(e, &Scope::constant(file, what))?;
         match ir.as_const() {
             Some(b) => Some((b, dim)),
             None => {
-                self.push(
-                    Diagnostic::error(Code::NonConstant, format!("{what} must be a constant")).at(
-                        file,
-                        e.span,
-                        "depends on something that is not constant",
-                    ),
-                );
+                self.push(Diagnostic::error(Code::NonConstant, format!("{what} must be a constant")).at(
+                    file,
+                    e.span,
+                    "depends on something that is not constant",
+                ));
                 None
             }
         }
@@ -77,12 +70,7 @@ impl Checker<'_> {
 
     /// A constant time in seconds (`every 0.5 s`, `horizon 12 s`); a number without unit
     /// is taken as seconds.
-    pub(super) fn time_value(
-        &mut self,
-        file: FileId,
-        e: &ast::Expr,
-        what: &'static str,
-    ) -> Option<Bounds> {
+    pub(super) fn time_value(&mut self, file: FileId, e: &ast::Expr, what: &'static str) -> Option<Bounds> {
         let (b, dim) = self.const_expr(file, e, what)?;
         if !dim.fits(Dim::Known(Unit::SECOND)) {
             self.unit_mismatch(file, e.span, dim, Dim::Known(Unit::SECOND), what);
@@ -108,43 +96,41 @@ impl Checker<'_> {
         min: u64,
         max: u64,
     ) -> Option<u64> {
-        let (b, _) = self.const_expr(file, e, what)?;
+        let (b, dim) = self.const_expr(file, e, what)?;
+        if !dim.fits(Dim::Known(Unit::NONE)) {
+            self.unit_mismatch(file, e.span, dim, Dim::Known(Unit::NONE), what);
+            return None;
+        }
         let v = b.lo;
-        if !(b.is_point() && v.fract() == 0.0 && v >= min as f64 && v <= max as f64) {
+        let whole = b.is_point() && v.fract() == 0.0;
+        if !(whole && v >= min as f64 && v <= max as f64) {
             self.push(
-                Diagnostic::error(
-                    Code::BadOption,
-                    format!("{what} must be a whole number from {min} to {max}"),
-                )
-                .at(file, e.span, "not allowed here"),
+                Diagnostic::error(Code::BadOption, format!("{what} must be a whole number from {min} to {max}")).at(
+                    file,
+                    e.span,
+                    if whole { "out of range" } else { "not a whole number" },
+                ),
             );
             return None;
         }
         Some(v as u64)
     }
 
-    pub(super) fn unit_mismatch(
-        &mut self,
-        file: FileId,
-        span: Span,
-        got: Dim,
-        want: Dim,
-        context: &str,
-    ) {
+    pub(super) fn unit_mismatch(&mut self, file: FileId, span: Span, got: Dim, want: Dim, context: &str) {
         let show = |d: Dim| match d {
-            Dim::Known(u) => format!("`{u}`"),
-            Dim::Free => "no unit".to_string(),
+            Dim::Known(u) if u != Unit::NONE => format!("`{u}`"),
+            _ => "no unit".to_string(),
+        };
+        let label = match got {
+            Dim::Known(u) if u != Unit::NONE => format!("this has unit `{u}`"),
+            _ => "this has no unit".to_string(),
         };
         self.push(
             Diagnostic::error(
                 Code::UnitMismatch,
-                format!(
-                    "unit mismatch: {} where {context} needs {}",
-                    show(got),
-                    show(want)
-                ),
+                format!("unit mismatch: {} where {context} needs {}", show(got), show(want)),
             )
-            .at(file, span, format!("this has unit {}", show(got)))
+            .at(file, span, label)
             .hint("check the formula, or the units declared on the states, inputs and constants"),
         );
     }
@@ -157,10 +143,7 @@ impl Checker<'_> {
                 if !q.value.is_finite() {
                     return None;
                 }
-                let dim = q
-                    .unit
-                    .as_ref()
-                    .map_or(Dim::Free, |u| Dim::Known(Unit::from_expr(u)));
+                let dim = q.unit.as_ref().map_or(Dim::Free, |u| Dim::Known(Unit::from_expr(u)));
                 Some((Expr::constant(bounds::decimal(&q.text, q.value)), dim))
             }
             ExprKind::Var(name) => self.lower_name(name, scope),
@@ -170,11 +153,7 @@ impl Checker<'_> {
             }
             ExprKind::Bin(op, a, b) => {
                 let la = self.lower(a, scope);
-                let lb = if *op == ast::BinOp::Pow {
-                    None
-                } else {
-                    self.lower(b, scope)
-                };
+                let lb = if *op == ast::BinOp::Pow { None } else { self.lower(b, scope) };
                 if *op == ast::BinOp::Pow {
                     let (base, d) = la?;
                     let k = self.exponent(b, scope)?;
@@ -182,15 +161,7 @@ impl Checker<'_> {
                         Dim::Known(u) => Dim::Known(u.pow(k)),
                         Dim::Free => Dim::Free,
                     };
-                    return self.folded(
-                        Expr::Pow {
-                            base: Box::new(base),
-                            exp: k,
-                        },
-                        dim,
-                        e.span,
-                        file,
-                    );
+                    return self.folded(Expr::Pow { base: Box::new(base), exp: k }, dim, e.span, file);
                 }
                 let ((a_ir, da), (b_ir, db)) = (la?, lb?);
                 let (kind, dim) = match op {
@@ -210,28 +181,12 @@ impl Checker<'_> {
                                 return None;
                             }
                         };
-                        (
-                            if *op == ast::BinOp::Add {
-                                BinOp::Add
-                            } else {
-                                BinOp::Sub
-                            },
-                            dim,
-                        )
+                        (if *op == ast::BinOp::Add { BinOp::Add } else { BinOp::Sub }, dim)
                     }
                     ast::BinOp::Mul => (BinOp::Mul, da * db),
                     _ => (BinOp::Div, da / db),
                 };
-                self.folded(
-                    Expr::Bin {
-                        kind,
-                        lhs: Box::new(a_ir),
-                        rhs: Box::new(b_ir),
-                    },
-                    dim,
-                    e.span,
-                    file,
-                )
+                self.folded(Expr::Bin { kind, lhs: Box::new(a_ir), rhs: Box::new(b_ir) }, dim, e.span, file)
             }
             ExprKind::Call(f, args) => self.lower_call(e, f, args, scope, None),
             ExprKind::Index(target, index) => {
@@ -263,13 +218,11 @@ impl Checker<'_> {
         if b.0.is_point() && v.fract() == 0.0 && (0.0..1e9).contains(&v) {
             Some(v as usize)
         } else {
-            self.push(
-                Diagnostic::error(
-                    Code::NetworkOutput,
-                    "an output index is a whole number from 0",
-                )
-                .at(file, span, "not an output index"),
-            );
+            self.push(Diagnostic::error(Code::NetworkOutput, "an output index is a whole number from 0").at(
+                file,
+                span,
+                "not an output index",
+            ));
             None
         }
     }
@@ -280,12 +233,9 @@ impl Checker<'_> {
             Some(b.lo as i32)
         } else {
             self.push(
-                Diagnostic::error(
-                    Code::BadExponent,
-                    "an exponent must be a whole number from -64 to 64",
-                )
-                .at(scope.file, e.span, "not a whole number")
-                .hint("use `sqrt(x)` for a square root"),
+                Diagnostic::error(Code::BadExponent, "an exponent must be a whole number from -64 to 64")
+                    .at(scope.file, e.span, "not a whole number")
+                    .hint("use `sqrt(x)` for a square root"),
             );
             None
         }
@@ -296,9 +246,15 @@ impl Checker<'_> {
         let was_foldable = foldable(&e);
         let e = fold(e);
         if was_foldable && e.as_const().is_none() {
+            let why = match &e {
+                Expr::Bin { kind: BinOp::Div, .. } => "a division by a value that may be 0 (or an overflow)",
+                Expr::Pow { exp, .. } if *exp < 0 => "a negative power of a value that may be 0 (or an overflow)",
+                Expr::Call { func: Func::Sqrt, .. } => "a square root of a value that may be negative",
+                _ => "the value overflows",
+            };
             self.push(
                 Diagnostic::error(Code::ConstUndefined, "this constant expression is undefined or too large")
-                    .at(file, span, "division by an interval that holds 0, a square root of a negative, or an overflow"),
+                    .at(file, span, why),
             );
             return None;
         }
@@ -317,10 +273,7 @@ impl Checker<'_> {
         if let Some(i) = sys.inputs.iter().position(|v| v.var.name == name) {
             return Some(SysVar::Input(i));
         }
-        sys.params
-            .iter()
-            .position(|v| v.var.name == name)
-            .map(SysVar::Param)
+        sys.params.iter().position(|v| v.var.name == name).map(SysVar::Param)
     }
 
     fn var_unit(&self, system: Option<usize>, v: &SysVar) -> Dim {
@@ -351,17 +304,11 @@ impl Checker<'_> {
                     }
                     _ => format!("{} cannot depend on {kind}", scope.what),
                 };
-                self.push(
-                    Diagnostic::error(
-                        scope.not_allowed,
-                        format!("`{}` is {kind}: {why}", name.text),
-                    )
-                    .at(
-                        file,
-                        name.span,
-                        format!("{kind} used in {}", scope.what),
-                    ),
-                );
+                self.push(Diagnostic::error(scope.not_allowed, format!("`{}` is {kind}: {why}", name.text)).at(
+                    file,
+                    name.span,
+                    format!("{kind} used in {}", scope.what),
+                ));
                 return None;
             }
             if let SysVar::Param(i) = v {
@@ -397,12 +344,29 @@ impl Checker<'_> {
             }
             Some(g) => {
                 self.push(
-                    Diagnostic::error(
-                        Code::WrongKind,
-                        format!("`{}` is {}, not a value", name.text, g.kind()),
-                    )
-                    .at(file, name.span, "not a value"),
+                    Diagnostic::error(Code::WrongKind, format!("`{}` is {}, not a value", name.text, g.kind())).at(
+                        file,
+                        name.span,
+                        "not a value",
+                    ),
                 );
+                None
+            }
+            None if scope.system.is_none() && scope.not_allowed == Code::NonConstant => {
+                if let Some((kind, system)) = self.system_var_anywhere(&name.text) {
+                    self.push(
+                        Diagnostic::error(
+                            Code::NonConstant,
+                            format!("`{}` is {kind} of `{system}`: {} must be a constant", name.text, scope.what),
+                        )
+                        .at(file, name.span, "not a constant")
+                        .hint("write a number with its unit, or a `const` item"),
+                    );
+                    return None;
+                }
+                let refs: Vec<String> = self.global_names(|g| matches!(g, Global::Const { .. }));
+                let refs: Vec<&str> = refs.iter().map(String::as_str).collect();
+                self.unknown(file, name.span, &name.text, "name", &refs);
                 None
             }
             None => {
@@ -421,6 +385,20 @@ impl Checker<'_> {
                 None
             }
         }
+    }
+
+    /// Whether `name` is declared in some system (in any file), as what, in which
+    /// system: for names used where only constants may stand.
+    fn system_var_anywhere(&self, name: &str) -> Option<(&'static str, String)> {
+        self.loaded.iter().flat_map(|l| &l.module.items).find_map(|item| match item {
+            crate::syntax::Item::System(s) => s.members.iter().find_map(|m| match m {
+                ast::SysMember::State { name: n, .. } if n.text == name => Some(("a state", s.name.text.clone())),
+                ast::SysMember::Input { name: n, .. } if n.text == name => Some(("an input", s.name.text.clone())),
+                ast::SysMember::Param { name: n, .. } if n.text == name => Some(("a parameter", s.name.text.clone())),
+                _ => None,
+            }),
+            _ => None,
+        })
     }
 
     fn behavior_output(
@@ -448,10 +426,7 @@ impl Checker<'_> {
                 self.push(
                     Diagnostic::error(
                         Code::NetworkOutput,
-                        format!(
-                            "network `{}` has {outputs} output(s); index {i} is out of range",
-                            name.text
-                        ),
+                        format!("network `{}` has {outputs} output(s); index {i} is out of range", name.text),
                     )
                     .at(
                         file,
@@ -495,18 +470,12 @@ impl Checker<'_> {
         }
         match self.globals.get(&f.text).copied() {
             Some(Global::Network(net)) => {
-                let lowered: Vec<Option<(Expr, Dim)>> =
-                    args.iter().map(|a| self.lower(a, scope)).collect();
+                let lowered: Vec<Option<(Expr, Dim)>> = args.iter().map(|a| self.lower(a, scope)).collect();
                 if !scope.networks {
                     self.push(
-                        Diagnostic::error(
-                            scope.not_allowed,
-                            format!("{} cannot call a network", scope.what),
-                        )
-                        .at(file, e.span, "network call")
-                        .hint(
-                            "networks are called in planners; plants and sets use states directly",
-                        ),
+                        Diagnostic::error(scope.not_allowed, format!("{} cannot call a network", scope.what))
+                            .at(file, e.span, "network call")
+                            .hint("networks are called in planners; plants and sets use states directly"),
                     );
                     return None;
                 }
@@ -516,11 +485,7 @@ impl Checker<'_> {
                     self.push(
                         Diagnostic::error(
                             Code::NetworkArity,
-                            format!(
-                                "network `{}` takes {inputs} input(s) but is given {}",
-                                f.text,
-                                args.len()
-                            ),
+                            format!("network `{}` takes {inputs} input(s) but is given {}", f.text, args.len()),
                         )
                         .at(file, e.span, format!("{} argument(s)", args.len()))
                         .also(
@@ -533,22 +498,15 @@ impl Checker<'_> {
                 }
                 let output = self.pick_output(file, f, net, index)?;
                 let args: Option<Vec<Expr>> = lowered.into_iter().map(|a| a.map(|x| x.0)).collect();
-                Some((
-                    Expr::Net {
-                        net,
-                        args: args?,
-                        output,
-                    },
-                    Dim::Free,
-                ))
+                Some((Expr::Net { net, args: args?, output }, Dim::Free))
             }
             Some(g) => {
                 self.push(
-                    Diagnostic::error(
-                        Code::WrongKind,
-                        format!("`{}` is {}, not a function", f.text, g.kind()),
-                    )
-                    .at(file, f.span, "cannot be called"),
+                    Diagnostic::error(Code::WrongKind, format!("`{}` is {}, not a function", f.text, g.kind())).at(
+                        file,
+                        f.span,
+                        "cannot be called",
+                    ),
                 );
                 None
             }
@@ -560,11 +518,7 @@ impl Checker<'_> {
                     Code::UnknownFunction,
                     format!("unknown function or network `{}`", f.text),
                 )
-                .at(
-                    file,
-                    f.span,
-                    "not a built-in function or a declared network",
-                );
+                .at(file, f.span, "not a built-in function or a declared network");
                 if let Some(s) = did_you_mean(&f.text, candidates.iter().copied()) {
                     d = d.hint(format!("did you mean `{s}`?"));
                 } else {
@@ -588,11 +542,7 @@ impl Checker<'_> {
         let (min, max) = func.arity();
         let lowered: Vec<Option<(Expr, Dim)>> = args.iter().map(|a| self.lower(a, scope)).collect();
         if args.len() < min || args.len() > max {
-            let want = if min == max {
-                format!("{min}")
-            } else {
-                format!("at least {min}")
-            };
+            let want = if min == max { format!("{min}") } else { format!("at least {min}") };
             self.push(
                 Diagnostic::error(
                     Code::WrongArgCount,
@@ -620,26 +570,14 @@ impl Checker<'_> {
             }
             Func::Sin | Func::Cos => match dims[0] {
                 Dim::Known(u) if !u.is_angle_or_none() => {
-                    self.unit_mismatch(
-                        file,
-                        args[0].span,
-                        dims[0],
-                        Dim::Known(Unit::NONE),
-                        &format!("`{}`", f.text),
-                    );
+                    self.unit_mismatch(file, args[0].span, dims[0], Dim::Known(Unit::NONE), &format!("`{}`", f.text));
                     return None;
                 }
                 _ => Dim::Known(Unit::NONE),
             },
             Func::Exp | Func::Tanh => match dims[0] {
                 Dim::Known(u) if u != Unit::NONE => {
-                    self.unit_mismatch(
-                        file,
-                        args[0].span,
-                        dims[0],
-                        Dim::Known(Unit::NONE),
-                        &format!("`{}`", f.text),
-                    );
+                    self.unit_mismatch(file, args[0].span, dims[0], Dim::Known(Unit::NONE), &format!("`{}`", f.text));
                     return None;
                 }
                 _ => Dim::Known(Unit::NONE),
@@ -649,15 +587,8 @@ impl Checker<'_> {
                     Some(r) => Dim::Known(r),
                     None => {
                         self.push(
-                            Diagnostic::error(
-                                Code::UnitMismatch,
-                                format!("`sqrt` of a value in `{u}` has no unit"),
-                            )
-                            .at(
-                                file,
-                                args[0].span,
-                                "unit exponents must be even",
-                            ),
+                            Diagnostic::error(Code::UnitMismatch, format!("`sqrt` of a value in `{u}` has no unit"))
+                                .at(file, args[0].span, "unit exponents must be even"),
                         );
                         return None;
                     }

@@ -22,18 +22,12 @@ impl Files for DiskFiles {
     fn read(&self, path: &Path) -> io::Result<Vec<u8>> {
         let meta = std::fs::metadata(path)?;
         if meta.is_dir() {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                "is a directory",
-            ));
+            return Err(io::Error::new(io::ErrorKind::InvalidInput, "is a directory"));
         }
         if meta.len() > MAX_FILE_BYTES {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
-                format!(
-                    "file is {} bytes, over the {MAX_FILE_BYTES}-byte limit",
-                    meta.len()
-                ),
+                format!("file is {} bytes, over the {MAX_FILE_BYTES}-byte limit", meta.len()),
             ));
         }
         std::fs::read(path)
@@ -55,10 +49,7 @@ impl<'a> MemFiles<'a> {
 
     /// Files in memory first, then `fallback` (e.g. the disk).
     pub fn over(fallback: &'a dyn Files) -> MemFiles<'a> {
-        MemFiles {
-            files: HashMap::new(),
-            fallback: Some(fallback),
-        }
+        MemFiles { files: HashMap::new(), fallback: Some(fallback) }
     }
 
     pub fn insert(&mut self, path: impl AsRef<Path>, content: impl Into<Vec<u8>>) {
@@ -74,6 +65,22 @@ impl Files for MemFiles<'_> {
                 Some(f) => f.read(path),
                 None => Err(io::Error::new(io::ErrorKind::NotFound, "no such file")),
             },
+        }
+    }
+}
+
+/// An IO error in words for a diagnostic: "no such file" rather than
+/// "No such file or directory (os error 2)".
+pub fn io_words(e: &io::Error) -> String {
+    match e.kind() {
+        io::ErrorKind::NotFound => "no such file".to_string(),
+        io::ErrorKind::PermissionDenied => "permission denied".to_string(),
+        _ => {
+            let text = e.to_string();
+            match text.find(" (os error") {
+                Some(i) => text[..i].to_string(),
+                None => text,
+            }
         }
     }
 }
@@ -103,13 +110,17 @@ mod tests {
 
     #[test]
     fn normalises_paths() {
-        assert_eq!(
-            normalise(Path::new("a/./b/../c.hnn")),
-            PathBuf::from("a/c.hnn")
-        );
+        assert_eq!(normalise(Path::new("a/./b/../c.hnn")), PathBuf::from("a/c.hnn"));
         assert_eq!(normalise(Path::new("../x")), PathBuf::from("../x"));
         assert_eq!(normalise(Path::new("a/../../x")), PathBuf::from("../x"));
         assert_eq!(normalise(Path::new("/a/../../x")), PathBuf::from("/x"));
+    }
+
+    #[test]
+    fn io_errors_in_words() {
+        let e = io::Error::new(io::ErrorKind::NotFound, "x");
+        assert_eq!(io_words(&e), "no such file");
+        assert_eq!(io_words(&io::Error::from_raw_os_error(21)), "Is a directory");
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Reading the root file and everything it imports, each file once, imports first.
 
-use super::files::{normalise, Files};
+use super::files::{Files, io_words, normalise};
 use crate::diag::{Code, Diagnostic, FileId, SourceMap, Span};
 use crate::syntax::{self, ImportTarget, Item, Module};
 use std::collections::HashMap;
@@ -17,10 +17,7 @@ pub struct Loaded {
 impl Loaded {
     /// The folder that relative paths in this file are resolved against.
     pub fn dir(&self) -> PathBuf {
-        self.path
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default()
+        self.path.parent().map(Path::to_path_buf).unwrap_or_default()
     }
 }
 
@@ -58,7 +55,7 @@ impl<'a> Loader<'a> {
                 self.diagnostics.push(
                     Diagnostic::error(
                         Code::ImportNotFound,
-                        format!("cannot read `{}`: {e}", path.display()),
+                        format!("cannot read `{}`: {}", path.display(), io_words(&e)),
                     )
                     .hint("check the path; specs are `.hnn` text files"),
                 );
@@ -69,15 +66,9 @@ impl<'a> Loader<'a> {
 
     /// Parses a file and, depth first, the files it imports. `chain` holds the files whose
     /// imports are being read, for cycle messages.
-    fn load_bytes(
-        &mut self,
-        path: PathBuf,
-        bytes: Vec<u8>,
-        root: bool,
-        chain: &mut Vec<PathBuf>,
-    ) -> FileId {
-        let lossy = String::from_utf8_lossy(&bytes).into_owned();
-        let file = self.sources.add(path.display().to_string(), lossy);
+    fn load_bytes(&mut self, path: PathBuf, bytes: Vec<u8>, root: bool, chain: &mut Vec<PathBuf>) -> FileId {
+        // What diagnostics show of the file: the text `parse_source`'s spans index.
+        let file = self.sources.add(path.display().to_string(), syntax::source_text(&bytes));
         let (_, module) = syntax::parse_source(file, &bytes);
         self.seen.insert(path.clone(), None);
         chain.push(path.clone());
@@ -95,23 +86,11 @@ impl<'a> Loader<'a> {
         }
         chain.pop();
         self.seen.insert(path.clone(), Some(self.loaded.len()));
-        self.loaded.push(Loaded {
-            file,
-            path,
-            module,
-            root,
-        });
+        self.loaded.push(Loaded { file, path, module, root });
         file
     }
 
-    fn import(
-        &mut self,
-        from: FileId,
-        dir: &Path,
-        target: &ImportTarget,
-        span: Span,
-        chain: &mut Vec<PathBuf>,
-    ) {
+    fn import(&mut self, from: FileId, dir: &Path, target: &ImportTarget, span: Span, chain: &mut Vec<PathBuf>) {
         let (path, shown) = match target {
             ImportTarget::Path(s) => (normalise(&dir.join(&s.value)), format!("\"{}\"", s.value)),
             ImportTarget::Std(parts) => {
@@ -128,18 +107,12 @@ impl<'a> Loader<'a> {
             Some(Some(_)) => return,
             Some(None) => {
                 let start = chain.iter().position(|p| *p == path).unwrap_or(0);
-                let cycle: Vec<String> = chain[start..]
-                    .iter()
-                    .chain([&path])
-                    .map(|p| p.display().to_string())
-                    .collect();
+                let cycle: Vec<String> =
+                    chain[start..].iter().chain([&path]).map(|p| p.display().to_string()).collect();
                 self.diagnostics.push(
-                    Diagnostic::error(
-                        Code::ImportCycle,
-                        format!("import cycle: {}", cycle.join(" -> ")),
-                    )
-                    .at(from, span, "this import closes the cycle")
-                    .hint("move the shared items into a module that both files import"),
+                    Diagnostic::error(Code::ImportCycle, format!("import cycle: {}", cycle.join(" -> ")))
+                        .at(from, span, "this import closes the cycle")
+                        .hint("move the shared items into a module that both files import"),
                 );
                 return;
             }
@@ -147,11 +120,11 @@ impl<'a> Loader<'a> {
         }
         if self.loaded.len() + chain.len() >= MAX_MODULES {
             self.diagnostics.push(
-                Diagnostic::error(
-                    Code::ImportNotFound,
-                    format!("more than {MAX_MODULES} imported files"),
-                )
-                .at(from, span, "import not followed"),
+                Diagnostic::error(Code::ImportNotFound, format!("more than {MAX_MODULES} imported files")).at(
+                    from,
+                    span,
+                    "import not followed",
+                ),
             );
             return;
         }
@@ -160,9 +133,8 @@ impl<'a> Loader<'a> {
                 self.load_bytes(path, bytes, false, chain);
             }
             Err(e) => {
-                let mut d =
-                    Diagnostic::error(Code::ImportNotFound, format!("cannot import {shown}: {e}"))
-                        .at(from, span, format!("looked for `{}`", path.display()));
+                let mut d = Diagnostic::error(Code::ImportNotFound, format!("cannot import {shown}: {}", io_words(&e)))
+                    .at(from, span, format!("looked for `{}`", path.display()));
                 d = match target {
                     ImportTarget::Std(_) => d.hint(format!(
                         "standard modules live in `{}`; set HNN_STDLIB to use another folder",

@@ -79,11 +79,7 @@ pub fn check_file(path: &Path, files: &dyn Files, options: &Options) -> Checked 
         model: Model::default(),
         consts: HashMap::new(),
         net_files: HashMap::new(),
-        broken: loader
-            .loaded
-            .iter()
-            .flat_map(|l| l.module.broken.iter().cloned())
-            .collect(),
+        broken: loader.loaded.iter().flat_map(|l| l.module.broken.iter().cloned()).collect(),
     };
     checker.run();
     let mut diagnostics = checker.diags;
@@ -93,12 +89,7 @@ pub fn check_file(path: &Path, files: &dyn Files, options: &Options) -> Checked 
         key(a).cmp(&key(b))
     });
     diagnostics.dedup();
-    Checked {
-        sources: loader.sources,
-        model,
-        diagnostics,
-        root,
-    }
+    Checked { sources: loader.sources, model, diagnostics, root }
 }
 
 /// State of one check run.
@@ -134,10 +125,7 @@ impl<T> Copy for At<'_, T> {}
 
 impl<'m, T> At<'m, T> {
     fn origin(&self, span: Span) -> Origin {
-        Origin {
-            file: self.file,
-            span,
-        }
+        Origin { file: self.file, span }
     }
 }
 
@@ -184,16 +172,8 @@ impl<'a> Checker<'a> {
         for l in loaded {
             for item in &l.module.items {
                 match item {
-                    Item::Verify(v) => self.check_verify(At {
-                        file: l.file,
-                        loaded: l,
-                        item: v,
-                    }),
-                    Item::Train(t) => self.check_train(At {
-                        file: l.file,
-                        loaded: l,
-                        item: t,
-                    }),
+                    Item::Verify(v) => self.check_verify(At { file: l.file, loaded: l, item: v }),
+                    Item::Train(t) => self.check_train(At { file: l.file, loaded: l, item: t }),
                     _ => {}
                 }
             }
@@ -206,10 +186,6 @@ impl<'a> Checker<'a> {
 
     fn at<T>(&self, module: usize, item: &'a T) -> At<'a, T> {
         let loaded = &self.loaded[module.min(self.loaded.len().saturating_sub(1))];
-        At {
-            file: loaded.file,
-            loaded,
-            item,
-        }
+        At { file: loaded.file, loaded, item }
     }
 }

@@ -70,9 +70,7 @@ impl Func {
     }
 
     /// Names of every built-in function, for suggestions.
-    pub const NAMES: &'static [&'static str] = &[
-        "abs", "min", "max", "clamp", "sin", "cos", "exp", "tanh", "sqrt",
-    ];
+    pub const NAMES: &'static [&'static str] = &["abs", "min", "max", "clamp", "sin", "cos", "exp", "tanh", "sqrt"];
 
     /// Accepted argument counts: `(min, max)`.
     pub fn arity(self) -> (usize, usize) {
@@ -335,14 +333,8 @@ pub enum BehaviorSource {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Control {
-    Single {
-        assign: Vec<Assignment>,
-    },
-    Hierarchical {
-        behavior: BehaviorSource,
-        selection: Selection,
-        modes: Vec<ModeDef>,
-    },
+    Single { assign: Vec<Assignment> },
+    Hierarchical { behavior: BehaviorSource, selection: Selection, modes: Vec<ModeDef> },
 }
 
 impl Control {
@@ -350,30 +342,18 @@ impl Control {
     pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
         match self {
             Control::Single { assign } => assign.iter_mut().for_each(|a| a.value.visit_nets(f)),
-            Control::Hierarchical {
-                behavior,
-                selection,
-                modes,
-            } => {
+            Control::Hierarchical { behavior, selection, modes } => {
                 match behavior {
                     BehaviorSource::Network { net, args } => {
                         f(net);
                         args.iter_mut().for_each(|a| a.visit_nets(f));
                     }
-                    BehaviorSource::Rule { features } => {
-                        features.iter_mut().for_each(|a| a.visit_nets(f))
-                    }
+                    BehaviorSource::Rule { features } => features.iter_mut().for_each(|a| a.visit_nets(f)),
                 }
                 if let Selection::Rules { rules } = selection {
-                    rules
-                        .iter_mut()
-                        .filter_map(|r| r.condition.as_mut())
-                        .for_each(|c| c.visit_nets(f));
+                    rules.iter_mut().filter_map(|r| r.condition.as_mut()).for_each(|c| c.visit_nets(f));
                 }
-                modes
-                    .iter_mut()
-                    .flat_map(|m| m.assign.iter_mut())
-                    .for_each(|a| a.value.visit_nets(f));
+                modes.iter_mut().flat_map(|m| m.assign.iter_mut()).for_each(|a| a.value.visit_nets(f));
             }
         }
     }

@@ -3,7 +3,7 @@
 use super::model::Bounds;
 use super::units::{Dim, Unit};
 use super::{Checker, Origin};
-use crate::diag::{did_you_mean, Code, Diagnostic};
+use crate::diag::{Code, Diagnostic, did_you_mean};
 use crate::syntax::Item;
 
 /// What a global name refers to (index into the model's list of that kind, in
@@ -71,25 +71,15 @@ impl Checker<'_> {
                     );
                     continue;
                 }
-                if crate::check::model::Func::from_name(&name.text).is_some() || name.text == "rule"
-                {
+                if crate::check::model::Func::from_name(&name.text).is_some() || name.text == "rule" {
                     self.push(
-                        Diagnostic::error(
-                            Code::DuplicateName,
-                            format!("`{}` is a built-in name", name.text),
-                        )
-                        .at(l.file, name.span, "shadows a built-in")
-                        .hint("choose another name"),
+                        Diagnostic::error(Code::DuplicateName, format!("`{}` is a built-in name", name.text))
+                            .at(l.file, name.span, "shadows a built-in")
+                            .hint("choose another name"),
                     );
                     continue;
                 }
-                origins.insert(
-                    name.text.clone(),
-                    Origin {
-                        file: l.file,
-                        span: name.span,
-                    },
-                );
+                origins.insert(name.text.clone(), Origin { file: l.file, span: name.span });
                 self.globals.insert(name.text.clone(), global);
                 match global {
                     Global::System(_) => decls.systems.push((m, i)),
@@ -125,37 +115,22 @@ impl Checker<'_> {
                 if dim.fits(want) {
                     Some((b, want))
                 } else {
-                    self.unit_mismatch(
-                        file,
-                        c.value.span,
-                        dim,
-                        want,
-                        "the constant's declared unit",
-                    );
+                    self.unit_mismatch(file, c.value.span, dim, want, "the constant's declared unit");
                     None
                 }
             }
             None => Some((b, dim)),
         });
-        self.consts
-            .insert(name.to_string(), ConstState::Done(result));
+        self.consts.insert(name.to_string(), ConstState::Done(result));
         result
     }
 
     /// Reports that a constant refers back to itself.
-    pub(super) fn const_cycle(
-        &mut self,
-        file: crate::diag::FileId,
-        span: crate::diag::Span,
-        name: &str,
-    ) {
+    pub(super) fn const_cycle(&mut self, file: crate::diag::FileId, span: crate::diag::Span, name: &str) {
         self.push(
-            Diagnostic::error(
-                Code::ConstCycle,
-                format!("constant `{name}` is defined in terms of itself"),
-            )
-            .at(file, span, "used here while it is being defined")
-            .hint("give one of the constants in the cycle a plain value"),
+            Diagnostic::error(Code::ConstCycle, format!("constant `{name}` is defined in terms of itself"))
+                .at(file, span, "used here while it is being defined")
+                .hint("give one of the constants in the cycle a plain value"),
         );
     }
 
@@ -171,11 +146,8 @@ impl Checker<'_> {
         if self.broken.contains(name) {
             return;
         }
-        let mut d = Diagnostic::error(Code::UnknownName, format!("unknown {what} `{name}`")).at(
-            file,
-            span,
-            format!("no {what} of this name"),
-        );
+        let label = if what == "name" { "not declared here".to_string() } else { format!("no {what} of this name") };
+        let mut d = Diagnostic::error(Code::UnknownName, format!("unknown {what} `{name}`")).at(file, span, label);
         if let Some(s) = did_you_mean(name, candidates.iter().copied()) {
             d = d.hint(format!("did you mean `{s}`?"));
         }
@@ -184,12 +156,7 @@ impl Checker<'_> {
 
     /// Names of every global of one kind, for suggestions.
     pub(super) fn global_names(&self, keep: fn(&Global) -> bool) -> Vec<String> {
-        let mut v: Vec<String> = self
-            .globals
-            .iter()
-            .filter(|(_, g)| keep(g))
-            .map(|(n, _)| n.clone())
-            .collect();
+        let mut v: Vec<String> = self.globals.iter().filter(|(_, g)| keep(g)).map(|(n, _)| n.clone()).collect();
         v.sort_unstable();
         v
     }
@@ -203,26 +170,21 @@ impl Checker<'_> {
         pick: fn(&Global) -> Option<usize>,
     ) -> Option<usize> {
         match self.globals.get(&name.text).copied() {
-            Some(g) => match pick(&g) {
-                Some(i) => Some(i),
-                None => {
-                    self.push(
-                        Diagnostic::error(
-                            Code::WrongKind,
-                            format!("`{}` is {}, not {what}", name.text, g.kind()),
-                        )
-                        .at(file, name.span, format!("expected {what}")),
-                    );
-                    None
+            Some(g) => {
+                match pick(&g) {
+                    Some(i) => Some(i),
+                    None => {
+                        self.push(
+                            Diagnostic::error(Code::WrongKind, format!("`{}` is {}, not {what}", name.text, g.kind()))
+                                .at(file, name.span, format!("expected {what}")),
+                        );
+                        None
+                    }
                 }
-            },
+            }
             None => {
-                let candidates: Vec<String> = self
-                    .globals
-                    .iter()
-                    .filter(|(_, g)| pick(g).is_some())
-                    .map(|(n, _)| n.clone())
-                    .collect();
+                let candidates: Vec<String> =
+                    self.globals.iter().filter(|(_, g)| pick(g).is_some()).map(|(n, _)| n.clone()).collect();
                 let refs: Vec<&str> = candidates.iter().map(String::as_str).collect();
                 let what = what.trim_start_matches("a ").trim_start_matches("an ");
                 self.unknown(file, name.span, &name.text, what, &refs);

@@ -1,7 +1,7 @@
 //! `network` items: the file is read (all four formats), its shape recorded for the
 //! arity checks, and its content hashed so a plan names exactly these weights.
 
-use super::files::normalise;
+use super::files::{io_words, normalise};
 use super::model::Network;
 use super::netfile::{self, Activation, NetFormat, ReachnnActivation};
 use super::{At, Checker};
@@ -9,14 +9,24 @@ use crate::diag::{Code, Diagnostic};
 use crate::syntax::{self as ast, NetOption};
 use sha2::{Digest, Sha256};
 
-/// What reading one network file gave.
-pub(super) type NetRead = Result<(netfile::NetFile, String), String>;
+/// What reading one network file gave: the network and its SHA-256, or why not.
+pub(super) type NetRead = Result<(netfile::NetFile, String), NetFailure>;
+
+/// Why a network file could not be used.
+#[derive(Debug, Clone)]
+pub(super) struct NetFailure {
+    /// The file could not be read at all (else: it was read and is malformed).
+    unreadable: bool,
+    message: String,
+    hint: Option<String>,
+}
 
 impl Checker<'_> {
     pub(super) fn check_network(&mut self, at: At<ast::Network>) {
         let n = at.item;
         let file = at.file;
         let mut format = None;
+        let mut format_span = n.span;
         let mut activation: Option<(ReachnnActivation, crate::diag::Span)> = None;
         let mut ok = true;
         for o in &n.options {
@@ -25,6 +35,7 @@ impl Checker<'_> {
                     if format.is_some() {
                         self.duplicate_option(file, *span, "format");
                     }
+                    format_span = *span;
                     format = match f.text.as_str() {
                         "json" => Some(NetFormat::Json),
                         "polar" => Some(NetFormat::Polar),
@@ -32,12 +43,9 @@ impl Checker<'_> {
                         "onnx" => Some(NetFormat::Onnx),
                         other => {
                             self.push(
-                                Diagnostic::error(
-                                    Code::UnknownOption,
-                                    format!("unknown network format `{other}`"),
-                                )
-                                .at(file, f.span, "not a format")
-                                .hint("formats: json, polar, reachnn, onnx"),
+                                Diagnostic::error(Code::UnknownOption, format!("unknown network format `{other}`"))
+                                    .at(file, f.span, "not a format")
+                                    .hint("formats: json, polar, reachnn, onnx"),
                             );
                             ok = false;
                             None
@@ -60,55 +68,43 @@ impl Checker<'_> {
             (NetFormat::Reachnn, None) if ok => {
                 self.push(
                     Diagnostic::error(Code::NetworkOptions, "a ReachNN network file has no activation lines")
-                        .at(file, n.span, "activation not given")
+                        .at(file, format_span, "no `activation` given")
                         .hint("say which: `{ format reachnn; activation relu }` (or relu_tanh, [relu, tanh], ...)"),
                 );
                 ok = false;
             }
             (f, Some((_, span))) if f != NetFormat::Reachnn => {
                 self.push(
-                    Diagnostic::error(
-                        Code::NetworkOptions,
-                        "`activation` is only for the ReachNN format",
-                    )
-                    .at(file, span, "this file carries its own activations")
-                    .hint("remove it, or add `format reachnn` if the file has no activation lines"),
+                    Diagnostic::error(Code::NetworkOptions, "`activation` is only for the ReachNN format")
+                        .at(file, span, "this file carries its own activations")
+                        .hint("remove it, or add `format reachnn` if the file has no activation lines"),
                 );
                 ok = false;
             }
             _ => {}
         }
         let path = normalise(&at.loaded.dir().join(&n.path.value));
-        let read = if ok {
-            Some(self.read_net(&path, format, activation.map(|a| a.0)))
-        } else {
-            None
-        };
-        let (inputs, outputs, activations, sha256) =
-            match read {
-                Some(Ok((net, sha))) => (
-                    net.inputs,
-                    net.outputs(),
-                    net.layers.iter().map(|l| l.activation).collect(),
-                    sha,
-                ),
-                Some(Err(message)) => {
-                    let code = if message.starts_with("cannot read") {
-                        Code::NetworkFile
-                    } else {
-                        Code::NetworkMalformed
-                    };
-                    let mut d =
-                        Diagnostic::error(code, format!("network `{}`: {message}", n.name.text))
-                            .at(file, n.path.span, format!("`{}`", path.display()));
-                    if code == Code::NetworkFile {
-                        d = d.hint("network paths are relative to the spec file");
-                    }
-                    self.push(d);
-                    (0, 0, Vec::new(), String::new())
+        let read = if ok { Some(self.read_net(&path, format, activation.map(|a| a.0))) } else { None };
+        let (inputs, outputs, activations, sha256) = match read {
+            Some(Ok((net, sha))) => (net.inputs, net.outputs(), net.layers.iter().map(|l| l.activation).collect(), sha),
+            Some(Err(failure)) => {
+                let code = if failure.unreadable { Code::NetworkFile } else { Code::NetworkMalformed };
+                let mut d = Diagnostic::error(code, format!("network `{}`: {}", n.name.text, failure.message)).at(
+                    file,
+                    n.path.span,
+                    format!("`{}`", path.display()),
+                );
+                if let Some(h) = failure.hint {
+                    d = d.hint(h);
                 }
-                None => (0, 0, Vec::new(), String::new()),
-            };
+                if code == Code::NetworkFile {
+                    d = d.hint("network paths are relative to the spec file");
+                }
+                self.push(d);
+                (0, 0, Vec::new(), String::new())
+            }
+            None => (0, 0, Vec::new(), String::new()),
+        };
         let ok = !sha256.is_empty();
         self.model.networks.push(Network {
             name: n.name.text.clone(),
@@ -124,36 +120,33 @@ impl Checker<'_> {
         });
     }
 
-    fn read_net(
-        &mut self,
-        path: &std::path::Path,
-        format: NetFormat,
-        act: Option<ReachnnActivation>,
-    ) -> NetRead {
+    fn read_net(&mut self, path: &std::path::Path, format: NetFormat, act: Option<ReachnnActivation>) -> NetRead {
         if let Some(r) = self.net_files.get(path) {
             return r.clone();
         }
         let result = match self.files.read(path) {
-            Err(e) => Err(format!("cannot read the file: {e}")),
+            Err(e) => Err(NetFailure {
+                unreadable: true,
+                message: format!("cannot read the file: {}", io_words(&e)),
+                hint: None,
+            }),
             Ok(bytes) => {
-                let sha = Sha256::digest(&bytes)
-                    .iter()
-                    .map(|b| format!("{b:02x}"))
-                    .collect::<String>();
-                netfile::read_network(&bytes, format, act)
-                    .map(|n| (n, sha))
-                    .map_err(|e| e.to_string())
+                let sha = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect::<String>();
+                netfile::read_network(&bytes, format, act).map(|n| (n, sha)).map_err(|e| NetFailure {
+                    unreadable: false,
+                    message: match &e.location {
+                        Some(loc) => format!("{loc}: {}", e.message),
+                        None => e.message.clone(),
+                    },
+                    hint: e.hint,
+                })
             }
         };
         self.net_files.insert(path.to_path_buf(), result.clone());
         result
     }
 
-    fn reachnn_activation(
-        &mut self,
-        file: crate::diag::FileId,
-        words: &[ast::Name],
-    ) -> Option<ReachnnActivation> {
+    fn reachnn_activation(&mut self, file: crate::diag::FileId, words: &[ast::Name]) -> Option<ReachnnActivation> {
         let one = |w: &str| match w {
             "relu" => Some(Activation::Relu),
             "tanh" => Some(Activation::Tanh),
@@ -163,26 +156,22 @@ impl Checker<'_> {
         };
         let parsed = match words {
             [w] => match w.text.split_once('_') {
-                Some((h, o)) => one(h)
-                    .zip(one(o))
-                    .map(|(hidden, output)| ReachnnActivation { hidden, output }),
-                None => one(&w.text).map(|a| ReachnnActivation {
-                    hidden: a,
-                    output: a,
-                }),
+                Some((h, o)) => one(h).zip(one(o)).map(|(hidden, output)| ReachnnActivation { hidden, output }),
+                None => one(&w.text).map(|a| ReachnnActivation { hidden: a, output: a }),
             },
-            [h, o] => one(&h.text)
-                .zip(one(&o.text))
-                .map(|(hidden, output)| ReachnnActivation { hidden, output }),
+            [h, o] => one(&h.text).zip(one(&o.text)).map(|(hidden, output)| ReachnnActivation { hidden, output }),
             _ => None,
         };
         if parsed.is_none() {
-            let span = words
-                .first()
-                .map(|w| w.span.to(words[words.len() - 1].span))
-                .unwrap_or_default();
+            let span = words.first().map(|w| w.span.to(words[words.len() - 1].span)).unwrap_or_default();
             self.push(
-                Diagnostic::error(Code::UnknownOption, "unknown activation")
+                Diagnostic::error(
+                    Code::UnknownOption,
+                    format!(
+                        "unknown activation `{}`",
+                        words.iter().map(|w| w.text.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                )
                     .at(file, span, "not an activation")
                     .hint("write relu, tanh, sigmoid or linear for every layer, `relu_tanh` (hidden relu, output tanh), or `[relu, tanh]`"),
             );
@@ -190,12 +179,7 @@ impl Checker<'_> {
         parsed
     }
 
-    pub(super) fn duplicate_option(
-        &mut self,
-        file: crate::diag::FileId,
-        span: crate::diag::Span,
-        what: &str,
-    ) {
+    pub(super) fn duplicate_option(&mut self, file: crate::diag::FileId, span: crate::diag::Span, what: &str) {
         self.push(
             Diagnostic::error(Code::DuplicateOption, format!("`{what}` is given twice"))
                 .at(file, span, "given again here")

@@ -3,8 +3,7 @@
 
 use super::expr::Scope;
 use super::model::{
-    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, ModeDef, Planner, RuleDef, Selection,
-    TriggerSyntax,
+    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, ModeDef, Planner, RuleDef, Selection, TriggerSyntax,
 };
 use super::names::Global;
 use super::units::Dim;
@@ -59,13 +58,11 @@ impl Checker<'_> {
                 }
                 PlannerMember::Behavior(b) => {
                     if behavior.is_some() {
-                        self.push(
-                            Diagnostic::error(
-                                Code::PlannerShape,
-                                "a planner has one `behavior` layer",
-                            )
-                            .at(file, b.span, "second `behavior`"),
-                        );
+                        self.push(Diagnostic::error(Code::PlannerShape, "a planner has one `behavior` layer").at(
+                            file,
+                            b.span,
+                            "second `behavior`",
+                        ));
                     }
                     behavior = Some(b);
                 }
@@ -75,12 +72,9 @@ impl Checker<'_> {
         }
         if !seen_every {
             self.push(
-                Diagnostic::error(
-                    Code::MissingPeriod,
-                    format!("planner `{}` has no control period", p.name.text),
-                )
-                .at(file, p.name.span, "no `every`")
-                .hint("add `every 0.5 s` (the planner's output is held for one period)"),
+                Diagnostic::error(Code::MissingPeriod, format!("planner `{}` has no control period", p.name.text))
+                    .at(file, p.name.span, "no `every`")
+                    .hint("add `every 0.5 s` (the planner's output is held for one period)"),
             );
         }
         let system = system?;
@@ -108,8 +102,11 @@ impl Checker<'_> {
                         .hint("add `behavior NET(args) { MODE if CONDITION ... MODE otherwise }`"),
                     );
                 }
+                // With `mode` blocks the planner was meant to be hierarchical: its trigger
+                // and the assignments in its modes are not errors of their own.
+                let meant_hierarchical = !modes.is_empty() && assigns.is_empty();
                 if let Some(t) = p.members.iter().find_map(|m| match m {
-                    PlannerMember::Trigger(t) => Some(t),
+                    PlannerMember::Trigger(t) if !meant_hierarchical => Some(t),
                     _ => None,
                 }) {
                     self.push(
@@ -120,14 +117,11 @@ impl Checker<'_> {
                         .at(file, t.span, "nothing to trigger"),
                     );
                 }
-                let assign = self.assignments(
-                    file,
-                    system,
-                    &assigns,
-                    &scope,
-                    p.name.span,
-                    &format!("planner `{}`", p.name.text),
-                );
+                let assign = if meant_hierarchical {
+                    Vec::new()
+                } else {
+                    self.assignments(file, system, &assigns, &scope, p.name.span, &format!("planner `{}`", p.name.text))
+                };
                 Control::Single { assign }
             }
             Some(b) => {
@@ -144,6 +138,33 @@ impl Checker<'_> {
                 self.hierarchical(file, system, b, &modes, &scope)?
             }
         };
+        if let (Some(TriggerSyntax::EverySeconds(d)), Some(period), Some(t)) = (
+            trigger,
+            period,
+            p.members.iter().find_map(|m| match m {
+                PlannerMember::Trigger(t) => Some(t),
+                _ => None,
+            }),
+        ) {
+            if super::verify::whole_steps(d, period).filter(|k| *k > 0).is_none() {
+                self.push(
+                    Diagnostic::error(
+                        Code::BadTrigger,
+                        "the trigger interval is not a whole number of control periods",
+                    )
+                    .at(
+                        file,
+                        t.span,
+                        format!(
+                            "trigger every {} s, control period {} s",
+                            super::verify::show(d),
+                            super::verify::show(period)
+                        ),
+                    )
+                    .hint("the behavior layer runs at control steps: use a multiple of the period"),
+                );
+            }
+        }
         let ok = period.is_some() && self.error_count() == errors_before;
         Some(Planner {
             name: p.name.text.clone(),
@@ -157,17 +178,11 @@ impl Checker<'_> {
         })
     }
 
-    pub(super) fn trigger_syntax(
-        &mut self,
-        file: FileId,
-        t: &ast::Trigger,
-    ) -> Option<TriggerSyntax> {
+    pub(super) fn trigger_syntax(&mut self, file: FileId, t: &ast::Trigger) -> Option<TriggerSyntax> {
         Some(match &t.kind {
             TriggerKind::Once => TriggerSyntax::Once,
             TriggerKind::OnUpdate => TriggerSyntax::OnUpdate,
-            TriggerKind::Every(e) => {
-                TriggerSyntax::EverySeconds(self.time_value(file, e, "the trigger interval")?)
-            }
+            TriggerKind::Every(e) => TriggerSyntax::EverySeconds(self.time_value(file, e, "the trigger interval")?),
         })
     }
 
@@ -197,15 +212,9 @@ impl Checker<'_> {
                 .at(
                     file,
                     a.target.span,
-                    if is_state {
-                        "a state: only the plant's `der` changes it"
-                    } else {
-                        "not an input"
-                    },
+                    if is_state { "a state: only the plant's `der` changes it" } else { "not an input" },
                 );
-                if let Some(c) =
-                    crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str))
-                {
+                if let Some(c) = crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str)) {
                     d = d.hint(format!("did you mean `{c}`?"));
                 } else if !inputs.is_empty() {
                     d = d.hint(format!("the inputs are: {}", inputs.join(", ")));
@@ -215,12 +224,9 @@ impl Checker<'_> {
             };
             if let Some(prev) = seen.get(&i) {
                 self.push(
-                    Diagnostic::error(
-                        Code::DuplicateAssign,
-                        format!("input `{}` is assigned twice", a.target.text),
-                    )
-                    .at(file, a.span, "assigned again here")
-                    .also(file, *prev, "first assigned here"),
+                    Diagnostic::error(Code::DuplicateAssign, format!("input `{}` is assigned twice", a.target.text))
+                        .at(file, a.span, "assigned again here")
+                        .also(file, *prev, "first assigned here"),
                 );
                 continue;
             }
@@ -230,36 +236,21 @@ impl Checker<'_> {
             };
             if let Some(u) = sys.inputs[i].var.unit {
                 if !dim.fits(Dim::Known(u)) {
-                    self.unit_mismatch(
-                        file,
-                        a.value.span,
-                        dim,
-                        Dim::Known(u),
-                        &format!("input `{}`", a.target.text),
-                    );
+                    self.unit_mismatch(file, a.value.span, dim, Dim::Known(u), &format!("input `{}`", a.target.text));
                     continue;
                 }
             }
             out.push(Assignment { input: i, value });
         }
         let sys = &self.model.systems[system];
-        let missing: Vec<String> = (0..sys.inputs.len())
-            .filter(|i| !seen.contains_key(i))
-            .map(|i| sys.inputs[i].var.name.clone())
-            .collect();
+        let missing: Vec<String> =
+            (0..sys.inputs.len()).filter(|i| !seen.contains_key(i)).map(|i| sys.inputs[i].var.name.clone()).collect();
         if !missing.is_empty() {
-            let list = missing
-                .iter()
-                .map(|m| format!("`{m}`"))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let list = missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ");
             self.push(
-                Diagnostic::error(
-                    Code::InputNotAssigned,
-                    format!("{owner} does not assign input {list}"),
-                )
-                .at(file, owner_span, "every input must be assigned here")
-                .hint(format!("add `{} = ...`", missing[0])),
+                Diagnostic::error(Code::InputNotAssigned, format!("{owner} does not assign input {list}"))
+                    .at(file, owner_span, "every input must be assigned here")
+                    .hint(format!("add `{} = ...`", missing[0])),
             );
         }
         out.sort_by_key(|a| a.input);
@@ -332,9 +323,7 @@ impl Checker<'_> {
                     }
                 }
             }
-            None => Some(BehaviorSource::Rule {
-                features: Vec::new(),
-            }),
+            None => Some(BehaviorSource::Rule { features: Vec::new() }),
         };
         // Modes, in the order the behavior layer names them.
         let named: Vec<&ast::Name> = match &b.select {
@@ -352,12 +341,9 @@ impl Checker<'_> {
         for m in modes {
             if let Some(prev) = blocks.get(m.name.text.as_str()) {
                 self.push(
-                    Diagnostic::error(
-                        Code::DuplicateName,
-                        format!("mode `{}` has two blocks", m.name.text),
-                    )
-                    .at(file, m.name.span, "second block")
-                    .also(file, prev.name.span, "first block"),
+                    Diagnostic::error(Code::DuplicateName, format!("mode `{}` has two blocks", m.name.text))
+                        .at(file, m.name.span, "second block")
+                        .also(file, prev.name.span, "first block"),
                 );
                 complete = false;
                 continue;
@@ -365,31 +351,22 @@ impl Checker<'_> {
             blocks.insert(&m.name.text, m);
             if !order.contains(&m.name.text) {
                 self.push(
-                    Diagnostic::error(
-                        Code::ModeWithoutRule,
-                        format!("no rule selects mode `{}`", m.name.text),
-                    )
-                    .at(file, m.name.span, "never selected")
-                    .also(
-                        file,
-                        b.span,
-                        "the behavior layer names the modes it selects",
-                    )
-                    .hint(format!(
-                        "add a rule `{} if ...`, or remove the block",
-                        m.name.text
-                    )),
+                    Diagnostic::error(Code::ModeWithoutRule, format!("no rule selects mode `{}`", m.name.text))
+                        .at(file, m.name.span, "never selected")
+                        .also(
+                            file,
+                            Span::new(b.span.start, b.span.start + "behavior".len()),
+                            format!("the behavior layer selects {}", order.join(", ")),
+                        )
+                        .hint(format!("add a rule `{} if ...`, or remove the block", m.name.text)),
                 );
                 complete = false;
             }
         }
         for n in &named {
             if !blocks.contains_key(n.text.as_str()) {
-                let mut d = Diagnostic::error(
-                    Code::ModeWithoutBlock,
-                    format!("mode `{}` has no `mode` block", n.text),
-                )
-                .at(file, n.span, "selected here");
+                let mut d = Diagnostic::error(Code::ModeWithoutBlock, format!("mode `{}` has no `mode` block", n.text))
+                    .at(file, n.span, "selected here");
                 let have: Vec<&str> = blocks.keys().copied().collect();
                 if let Some(c) = crate::diag::did_you_mean(&n.text, have) {
                     d = d.hint(format!("did you mean `{c}`?"));
@@ -408,30 +385,17 @@ impl Checker<'_> {
                     match (&r.condition, last) {
                         (None, false) => {
                             self.push(
-                                Diagnostic::error(
-                                    Code::RuleOrder,
-                                    "`otherwise` must be the last rule",
-                                )
-                                .at(file, r.span, "rules after it could never be chosen")
-                                .hint("move it to the end"),
+                                Diagnostic::error(Code::RuleOrder, "`otherwise` must be the last rule")
+                                    .at(file, r.span, "rules after it could never be chosen")
+                                    .hint("move it to the end"),
                             );
                             complete = false;
                         }
                         (Some(_), true) => {
                             self.push(
-                                Diagnostic::error(
-                                    Code::RuleOrder,
-                                    "the last rule must be `otherwise`",
-                                )
-                                .at(
-                                    file,
-                                    r.span,
-                                    "no rule for states that match none of the conditions",
-                                )
-                                .hint(format!(
-                                    "end with `MODE otherwise`, e.g. `{} otherwise`",
-                                    r.mode.text
-                                )),
+                                Diagnostic::error(Code::RuleOrder, "the last rule must be `otherwise`")
+                                    .at(file, r.span, "no rule for states that match none of the conditions")
+                                    .hint(format!("end with `MODE otherwise`, e.g. `{} otherwise`", r.mode.text)),
                             );
                             complete = false;
                         }
@@ -459,17 +423,25 @@ impl Checker<'_> {
                         self.push(
                             Diagnostic::error(
                                 Code::ArgmaxCount,
-                                format!("`argmax` names {} mode(s) but the network has {outputs} output(s)", names.len()),
+                                format!(
+                                    "`argmax` names {} mode(s) but the network has {outputs} output(s)",
+                                    names.len()
+                                ),
                             )
-                            .at(file, b.span, "one distinct mode per output, in output order"),
+                            .at(
+                                file,
+                                b.span,
+                                "one distinct mode per output, in output order",
+                            ),
                         );
                         complete = false;
                     }
                 } else {
-                    self.push(
-                        Diagnostic::error(Code::ArgmaxCount, "`argmax` needs a behavior network")
-                            .at(file, b.span, "no network to take the argmax of"),
-                    );
+                    self.push(Diagnostic::error(Code::ArgmaxCount, "`argmax` needs a behavior network").at(
+                        file,
+                        b.span,
+                        "no network to take the argmax of",
+                    ));
                     complete = false;
                 }
                 Selection::Argmax
@@ -481,81 +453,40 @@ impl Checker<'_> {
                 continue;
             };
             let refs: Vec<&ast::Assign> = m.assigns.iter().collect();
-            let assign = self.assignments(
-                file,
-                system,
-                &refs,
-                scope,
-                m.name.span,
-                &format!("mode `{name}`"),
-            );
-            mode_defs.push(ModeDef {
-                name: name.clone(),
-                assign,
-            });
+            let assign = self.assignments(file, system, &refs, scope, m.name.span, &format!("mode `{name}`"));
+            mode_defs.push(ModeDef { name: name.clone(), assign });
         }
         let source = source?;
-        complete.then_some(Control::Hierarchical {
-            behavior: source,
-            selection,
-            modes: mode_defs,
-        })
+        complete.then_some(Control::Hierarchical { behavior: source, selection, modes: mode_defs })
     }
 
     /// Lowers a mode condition; comparisons must agree in units.
     fn condition(&mut self, c: &ast::Condition, scope: &Scope) -> Option<Cond> {
         match c {
-            ast::Condition::Not(inner, _) => Some(Cond::Not {
-                arg: Box::new(self.condition(inner, scope)?),
-            }),
+            ast::Condition::Not(inner, _) => Some(Cond::Not { arg: Box::new(self.condition(inner, scope)?) }),
             ast::Condition::And(parts, _) | ast::Condition::Or(parts, _) => {
-                let args: Vec<Option<Cond>> =
-                    parts.iter().map(|p| self.condition(p, scope)).collect();
+                let args: Vec<Option<Cond>> = parts.iter().map(|p| self.condition(p, scope)).collect();
                 let args: Vec<Cond> = args.into_iter().collect::<Option<_>>()?;
-                Some(if matches!(c, ast::Condition::And(..)) {
-                    Cond::And { args }
-                } else {
-                    Cond::Or { args }
-                })
+                Some(if matches!(c, ast::Condition::And(..)) { Cond::And { args } } else { Cond::Or { args } })
             }
             ast::Condition::Cmp(cmp) => {
                 let operands: Vec<Option<(super::model::Expr, Dim)>> =
                     cmp.operands.iter().map(|e| self.lower(e, scope)).collect();
-                let operands: Vec<(super::model::Expr, Dim)> =
-                    operands.into_iter().collect::<Option<_>>()?;
+                let operands: Vec<(super::model::Expr, Dim)> = operands.into_iter().collect::<Option<_>>()?;
                 let mut parts = Vec::new();
                 for (k, (op, _)) in cmp.ops.iter().enumerate() {
                     let (l, r) = (&operands[k], &operands[k + 1]);
                     if let Err((a, b)) = l.1.join(r.1) {
                         self.push(
-                            Diagnostic::error(
-                                Code::UnitMismatch,
-                                format!("comparison of `{a}` with `{b}`"),
-                            )
-                            .at(
-                                scope.file,
-                                cmp.operands[k + 1].span,
-                                format!("this has unit `{b}`"),
-                            )
-                            .also(
-                                scope.file,
-                                cmp.operands[k].span,
-                                format!("this has unit `{a}`"),
-                            ),
+                            Diagnostic::error(Code::UnitMismatch, format!("comparison of `{a}` with `{b}`"))
+                                .at(scope.file, cmp.operands[k + 1].span, format!("this has unit `{b}`"))
+                                .also(scope.file, cmp.operands[k].span, format!("this has unit `{a}`")),
                         );
                         return None;
                     }
-                    parts.push(Cond::Cmp {
-                        lhs: l.0.clone(),
-                        cmp: cmp_of(*op),
-                        rhs: r.0.clone(),
-                    });
+                    parts.push(Cond::Cmp { lhs: l.0.clone(), cmp: cmp_of(*op), rhs: r.0.clone() });
                 }
-                Some(if parts.len() == 1 {
-                    parts.pop()?
-                } else {
-                    Cond::And { args: parts }
-                })
+                Some(if parts.len() == 1 { parts.pop()? } else { Cond::And { args: parts } })
             }
         }
     }

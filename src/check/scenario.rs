@@ -47,6 +47,8 @@ impl Checker<'_> {
         let mut initial: Vec<Option<(Bounds, Span)>> = vec![None; n];
         let mut initial_span: Option<Span> = None;
         let mut horizon: Option<(Bounds, Span)> = None;
+        // A horizon that was given but is invalid is reported where it stands, not as missing.
+        let mut horizon_given = false;
         let mut set_names: HashMap<String, Span> = HashMap::new();
         let mut name_set = |this: &mut Self, name: &ast::Name| {
             if let Some(prev) = set_names.get(&name.text) {
@@ -74,18 +76,17 @@ impl Checker<'_> {
                     }
                 }
                 ScenarioMember::Horizon(e, span) => {
-                    if horizon.is_some() {
+                    if horizon_given {
                         self.duplicate_option(file, *span, "horizon");
                     }
+                    horizon_given = true;
                     if let Some(h) = self.time_value(file, e, "the horizon") {
                         horizon = Some((h, e.span));
                     }
                 }
                 ScenarioMember::Unsafe(set) | ScenarioMember::Goal(set) => {
                     name_set(self, &set.name);
-                    if let Some(ls) =
-                        self.linear_set(file, system, &set.name.text, &set.constraints, set.span)
-                    {
+                    if let Some(ls) = self.linear_set(file, system, &set.name.text, &set.constraints, set.span) {
                         if matches!(m, ScenarioMember::Unsafe(_)) {
                             out.unsafe_sets.push(ls);
                         } else {
@@ -96,19 +97,12 @@ impl Checker<'_> {
                 ScenarioMember::Reach { set, time } => {
                     name_set(self, &set.name);
                     let t = self.time_value(file, time, "the time of a reach obligation");
-                    let ls =
-                        self.linear_set(file, system, &set.name.text, &set.constraints, set.span);
+                    let ls = self.linear_set(file, system, &set.name.text, &set.constraints, set.span);
                     if let (Some(set), Some(time)) = (ls, t) {
                         out.reach.push(Reach { set, time });
                     }
                 }
-                ScenarioMember::Window {
-                    name,
-                    var,
-                    range,
-                    avoid,
-                    span,
-                } => {
+                ScenarioMember::Window { name, var, range, avoid, span } => {
                     name_set(self, name);
                     let states = &self.model.systems[system].states;
                     let Some(state) = states.iter().position(|v| v.name == var.text) else {
@@ -135,13 +129,7 @@ impl Checker<'_> {
         }
         // Updates after the initial set: their clock must have a point initial value.
         for m in &s.members {
-            if let ScenarioMember::At {
-                clock,
-                time,
-                assigns,
-                span,
-            } = m
-            {
+            if let ScenarioMember::At { clock, time, assigns, span } = m {
                 if let Some(u) = self.update(file, system, clock, time, assigns, *span, &initial) {
                     out.updates.push(u);
                 }
@@ -153,45 +141,26 @@ impl Checker<'_> {
             .map(|i| self.model.systems[system].states[i].name.clone())
             .collect();
         if !missing.is_empty() {
-            let list = missing
-                .iter()
-                .map(|m| format!("`{m}`"))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let list = missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ");
             self.push(
-                Diagnostic::error(
-                    Code::InitialIncomplete,
-                    format!("the initial set does not give {list}"),
-                )
-                .at(
-                    file,
-                    initial_span.unwrap_or(s.name.span),
-                    "every state needs an initial interval or value",
-                )
-                .hint(format!(
-                    "add `{} in [lo, hi]` or `{} = value` to `initial`",
-                    missing[0], missing[0]
-                )),
+                Diagnostic::error(Code::InitialIncomplete, format!("the initial set does not give {list}"))
+                    .at(file, initial_span.unwrap_or(s.name.span), "every state needs an initial interval or value")
+                    .hint(format!("add `{} in [lo, hi]` or `{} = value` to `initial`", missing[0], missing[0])),
             );
         }
-        out.initial = initial
-            .iter()
-            .map(|b| b.map_or(Bounds::point(0.0), |b| b.0))
-            .collect();
+        out.initial = initial.iter().map(|b| b.map_or(Bounds::point(0.0), |b| b.0)).collect();
         out.horizon = match horizon {
             Some((h, _)) => h,
-            None => match out
-                .reach
-                .iter()
-                .map(|r| r.time)
-                .max_by(|a, b| a.hi.total_cmp(&b.hi))
-            {
+            None => match out.reach.iter().map(|r| r.time).max_by(|a, b| a.hi.total_cmp(&b.hi)) {
                 Some(t) => t,
+                None if horizon_given => Bounds::point(0.0),
                 None => {
                     self.push(
                         Diagnostic::error(Code::MissingHorizon, format!("scenario `{}` has no horizon", s.name.text))
                             .at(file, s.name.span, "how long should the analysis run?")
-                            .hint("add `horizon 10 s` (or a `reach ... at T` obligation, whose time is then the horizon)"),
+                            .hint(
+                                "add `horizon 10 s` (or a `reach ... at T` obligation, whose time is then the horizon)",
+                            ),
                     );
                     Bounds::point(0.0)
                 }
@@ -201,16 +170,9 @@ impl Checker<'_> {
             if r.time.lo > out.horizon.hi {
                 let origin = r.set.origin;
                 self.push(
-                    Diagnostic::error(
-                        Code::BadTime,
-                        format!("reach obligation `{}` is after the horizon", r.set.name),
-                    )
-                    .at(
-                        origin.file,
-                        origin.span,
-                        "its time is later than the horizon",
-                    )
-                    .hint("raise the horizon or move the obligation earlier"),
+                    Diagnostic::error(Code::BadTime, format!("reach obligation `{}` is after the horizon", r.set.name))
+                        .at(origin.file, origin.span, "its time is later than the horizon")
+                        .hint("raise the horizon or move the obligation earlier"),
                 );
             }
         }
@@ -225,18 +187,20 @@ impl Checker<'_> {
     ) {
         let sys = &self.model.systems[system];
         let Some(i) = sys.states.iter().position(|v| v.name == e.state.text) else {
-            let is_other = sys.inputs.iter().any(|v| v.var.name == e.state.text)
-                || sys.params.iter().any(|v| v.var.name == e.state.text);
-            if is_other {
+            let other = if sys.inputs.iter().any(|v| v.var.name == e.state.text) {
+                Some("an input: the planner sets it")
+            } else if sys.params.iter().any(|v| v.var.name == e.state.text) {
+                Some("a parameter: its range is given in the system")
+            } else {
+                None
+            };
+            if let Some(other) = other {
                 self.push(
                     Diagnostic::error(
                         Code::WrongKind,
-                        format!(
-                            "`{}` is not a state: the initial set gives states only",
-                            e.state.text
-                        ),
+                        format!("`{}` is not a state: the initial set gives states only", e.state.text),
                     )
-                    .at(file, e.state.span, "an input or parameter"),
+                    .at(file, e.state.span, other),
                 );
             } else {
                 let names: Vec<String> = sys.states.iter().map(|v| v.name.clone()).collect();
@@ -266,13 +230,7 @@ impl Checker<'_> {
                     if d.fits(want) {
                         Some(b)
                     } else {
-                        self.unit_mismatch(
-                            file,
-                            v.span,
-                            d,
-                            want,
-                            &format!("state `{}`", e.state.text),
-                        );
+                        self.unit_mismatch(file, v.span, d, want, &format!("state `{}`", e.state.text));
                         None
                     }
                 })
@@ -322,13 +280,10 @@ impl Checker<'_> {
             Some((b, _)) if b.is_point() => {}
             Some((_, at)) => {
                 self.push(
-                    Diagnostic::error(
-                        Code::NotAClock,
-                        format!("clock `{}` must start at a single value", clock.text),
-                    )
-                    .at(file, clock.span, "update timed by this clock")
-                    .also(file, at, "initial interval given here")
-                    .hint(format!("write `{} = value` in `initial`", clock.text)),
+                    Diagnostic::error(Code::NotAClock, format!("clock `{}` must start at a single value", clock.text))
+                        .at(file, clock.span, "update timed by this clock")
+                        .also(file, at, "initial interval given here")
+                        .hint(format!("write `{} = value` in `initial`", clock.text)),
                 );
                 return None;
             }
@@ -338,13 +293,7 @@ impl Checker<'_> {
         let (t, dim) = self.const_expr(file, time, "an update time")?;
         let want = unit.map_or(Dim::Free, Dim::Known);
         if !dim.fits(want) {
-            self.unit_mismatch(
-                file,
-                time.span,
-                dim,
-                want,
-                &format!("clock `{}`", clock.text),
-            );
+            self.unit_mismatch(file, time.span, dim, want, &format!("clock `{}`", clock.text));
             return None;
         }
         let scope = Scope {
@@ -382,26 +331,13 @@ impl Checker<'_> {
                 continue;
             }
             let Some((v, d)) = lowered else { continue };
-            let want = self.model.systems[system].states[i]
-                .unit
-                .map_or(Dim::Free, Dim::Known);
+            let want = self.model.systems[system].states[i].unit.map_or(Dim::Free, Dim::Known);
             if !d.fits(want) {
-                self.unit_mismatch(
-                    file,
-                    a.value.span,
-                    d,
-                    want,
-                    &format!("state `{}`", a.target.text),
-                );
+                self.unit_mismatch(file, a.value.span, d, want, &format!("state `{}`", a.target.text));
                 continue;
             }
             assign.push((i, v));
         }
-        Some(Update {
-            time: t,
-            clock: c,
-            assign,
-            origin: super::Origin { file, span },
-        })
+        Some(Update { time: t, clock: c, assign, origin: super::Origin { file, span } })
     }
 }

@@ -1,10 +1,10 @@
 //! Sets: conjunctions of constraints that are linear in the states, turned into
 //! `coeffs . x <= bound` rows with interval coefficients.
 
+use super::Checker;
 use super::bounds;
 use super::expr::Scope;
 use super::model::{BinOp, Bounds, Expr, Func, LinearConstraint, LinearSet, Origin};
-use super::Checker;
 use crate::diag::{Code, Diagnostic, FileId, Span};
 use crate::syntax::{self as ast, CmpOp, ExprKind};
 
@@ -17,10 +17,7 @@ struct Affine {
 
 impl Affine {
     fn constant(n: usize, c: Bounds) -> Affine {
-        Affine {
-            coeffs: vec![Bounds::point(0.0); n],
-            constant: c,
-        }
+        Affine { coeffs: vec![Bounds::point(0.0); n], constant: c }
     }
 
     fn is_constant(&self) -> bool {
@@ -28,44 +25,22 @@ impl Affine {
     }
 
     fn combine(&self, o: &Affine, op: BinOp) -> Option<Affine> {
-        let coeffs = self
-            .coeffs
-            .iter()
-            .zip(&o.coeffs)
-            .map(|(a, b)| bounds::bin(op, *a, *b))
-            .collect::<Option<_>>()?;
-        Some(Affine {
-            coeffs,
-            constant: bounds::bin(op, self.constant, o.constant)?,
-        })
+        let coeffs = self.coeffs.iter().zip(&o.coeffs).map(|(a, b)| bounds::bin(op, *a, *b)).collect::<Option<_>>()?;
+        Some(Affine { coeffs, constant: bounds::bin(op, self.constant, o.constant)? })
     }
 
     fn scale(&self, k: Bounds, op: BinOp) -> Option<Affine> {
-        let coeffs = self
-            .coeffs
-            .iter()
-            .map(|a| bounds::bin(op, *a, k))
-            .collect::<Option<_>>()?;
-        Some(Affine {
-            coeffs,
-            constant: bounds::bin(op, self.constant, k)?,
-        })
+        let coeffs = self.coeffs.iter().map(|a| bounds::bin(op, *a, k)).collect::<Option<_>>()?;
+        Some(Affine { coeffs, constant: bounds::bin(op, self.constant, k)? })
     }
 
     fn neg(&self) -> Affine {
-        Affine {
-            coeffs: self.coeffs.iter().map(|c| bounds::neg(*c)).collect(),
-            constant: bounds::neg(self.constant),
-        }
+        Affine { coeffs: self.coeffs.iter().map(|c| bounds::neg(*c)).collect(), constant: bounds::neg(self.constant) }
     }
 
     /// `self <= 0` as a row.
     fn row(&self, strict: bool) -> LinearConstraint {
-        LinearConstraint {
-            coeffs: self.coeffs.clone(),
-            bound: bounds::neg(self.constant),
-            strict,
-        }
+        LinearConstraint { coeffs: self.coeffs.clone(), bound: bounds::neg(self.constant), strict }
     }
 }
 
@@ -105,21 +80,11 @@ impl Checker<'_> {
                 None => ok = false,
             }
         }
-        ok.then(|| LinearSet {
-            name: name.to_string(),
-            constraints: rows,
-            origin: Origin { file, span },
-        })
+        ok.then(|| LinearSet { name: name.to_string(), constraints: rows, origin: Origin { file, span } })
     }
 
-    fn comparison_rows(
-        &mut self,
-        c: &ast::Comparison,
-        scope: &Scope,
-        n: usize,
-    ) -> Option<Vec<LinearConstraint>> {
-        let lowered: Vec<Option<(Expr, super::units::Dim)>> =
-            c.operands.iter().map(|e| self.lower(e, scope)).collect();
+    fn comparison_rows(&mut self, c: &ast::Comparison, scope: &Scope, n: usize) -> Option<Vec<LinearConstraint>> {
+        let lowered: Vec<Option<(Expr, super::units::Dim)>> = c.operands.iter().map(|e| self.lower(e, scope)).collect();
         let lowered: Vec<(Expr, super::units::Dim)> = lowered.into_iter().collect::<Option<_>>()?;
         let mut rows = Vec::new();
         for (k, (op, op_span)) in c.ops.iter().enumerate() {
@@ -127,25 +92,18 @@ impl Checker<'_> {
             let (la, ra) = (&c.operands[k], &c.operands[k + 1]);
             if let Err((a, b)) = l.1.join(r.1) {
                 self.push(
-                    Diagnostic::error(
-                        Code::UnitMismatch,
-                        format!("comparison of `{a}` with `{b}`"),
-                    )
-                    .at(scope.file, ra.span, format!("this has unit `{b}`"))
-                    .also(scope.file, la.span, format!("this has unit `{a}`")),
+                    Diagnostic::error(Code::UnitMismatch, format!("comparison of `{a}` with `{b}`"))
+                        .at(scope.file, ra.span, format!("this has unit `{b}`"))
+                        .also(scope.file, la.span, format!("this has unit `{a}`")),
                 );
                 return None;
             }
             let strict = matches!(op, CmpOp::Lt | CmpOp::Gt);
             // `abs(e) <= c` is `-c <= e <= c`; `abs` on the other side is not convex.
             let abs_arg = |e: &Expr, a: &ast::Expr| match (e, &a.kind) {
-                (
-                    Expr::Call {
-                        func: Func::Abs,
-                        args,
-                    },
-                    ExprKind::Call(_, aargs),
-                ) if args.len() == 1 => Some((args[0].clone(), aargs[0].clone())),
+                (Expr::Call { func: Func::Abs, args }, ExprKind::Call(_, aargs)) if args.len() == 1 => {
+                    Some((args[0].clone(), aargs[0].clone()))
+                }
                 _ => None,
             };
             let (small, big) = match op {
@@ -153,14 +111,8 @@ impl Checker<'_> {
                 CmpOp::Ge | CmpOp::Gt => ((r, ra), (l, la)),
                 CmpOp::Eq => ((l, la), (r, ra)),
             };
-            if abs_arg(&big.0 .0, big.1).is_some()
-                || (*op == CmpOp::Eq && abs_arg(&small.0 .0, small.1).is_some())
-            {
-                let abs_span = if abs_arg(&big.0 .0, big.1).is_some() {
-                    big.1.span
-                } else {
-                    small.1.span
-                };
+            if abs_arg(&big.0.0, big.1).is_some() || (*op == CmpOp::Eq && abs_arg(&small.0.0, small.1).is_some()) {
+                let abs_span = if abs_arg(&big.0.0, big.1).is_some() { big.1.span } else { small.1.span };
                 self.push(
                     Diagnostic::error(Code::BadSetShape, "`abs(e) >= c` is not a conjunction of linear constraints")
                         .at(scope.file, abs_span, "`abs` on the larger side")
@@ -169,18 +121,14 @@ impl Checker<'_> {
                 );
                 return None;
             }
-            let big_aff = self.affine(scope.file, &big.0 .0, big.1, n)?;
-            if let Some((inner, inner_ast)) = abs_arg(&small.0 .0, small.1) {
+            let big_aff = self.affine(scope.file, &big.0.0, big.1, n)?;
+            if let Some((inner, inner_ast)) = abs_arg(&small.0.0, small.1) {
                 let e = self.affine(scope.file, &inner, &inner_ast, n)?;
                 rows.push(e.combine(&big_aff, BinOp::Sub).map(|d| d.row(strict))?);
-                rows.push(
-                    e.neg()
-                        .combine(&big_aff, BinOp::Sub)
-                        .map(|d| d.row(strict))?,
-                );
+                rows.push(e.neg().combine(&big_aff, BinOp::Sub).map(|d| d.row(strict))?);
                 continue;
             }
-            let small_aff = self.affine(scope.file, &small.0 .0, small.1, n)?;
+            let small_aff = self.affine(scope.file, &small.0.0, small.1, n)?;
             let diff = small_aff.combine(&big_aff, BinOp::Sub)?;
             rows.push(diff.row(strict));
             if *op == CmpOp::Eq {
@@ -201,10 +149,7 @@ impl Checker<'_> {
             }
             Expr::Neg { arg } => Some(self.affine(file, arg, child(a, 0)?, n)?.neg()),
             Expr::Bin { kind, lhs, rhs } => {
-                let (x, y) = (
-                    self.affine(file, lhs, child(a, 0)?, n)?,
-                    self.affine(file, rhs, child(a, 1)?, n)?,
-                );
+                let (x, y) = (self.affine(file, lhs, child(a, 0)?, n)?, self.affine(file, rhs, child(a, 1)?, n)?);
                 match kind {
                     BinOp::Add | BinOp::Sub => x.combine(&y, *kind),
                     BinOp::Mul if y.is_constant() => x.scale(y.constant, BinOp::Mul),
@@ -212,28 +157,16 @@ impl Checker<'_> {
                     BinOp::Div if y.is_constant() => match x.scale(y.constant, BinOp::Div) {
                         Some(r) => Some(r),
                         None => {
-                            self.not_linear(
-                                file,
-                                a.span,
-                                "division by a constant that may be zero",
-                            );
+                            self.not_linear(file, a.span, "division by a constant that may be zero");
                             None
                         }
                     },
                     BinOp::Mul => {
-                        self.not_linear(
-                            file,
-                            a.span,
-                            "a product of two terms that depend on the states",
-                        );
+                        self.not_linear(file, a.span, "a product of two terms that depend on the states");
                         None
                     }
                     _ => {
-                        self.not_linear(
-                            file,
-                            a.span,
-                            "a division by a term that depends on the states",
-                        );
+                        self.not_linear(file, a.span, "a division by a term that depends on the states");
                         None
                     }
                 }
@@ -259,14 +192,9 @@ impl Checker<'_> {
 
     fn not_linear(&mut self, file: FileId, span: Span, why: &str) {
         self.push(
-            Diagnostic::error(
-                Code::NonLinearSet,
-                format!("set constraint is not linear in the states: {why}"),
-            )
-            .at(file, span, "this term is not linear")
-            .hint(
-                "sets are conjunctions of linear constraints (`a*x + b*y <= c`, `abs(x - y) <= c`)",
-            ),
+            Diagnostic::error(Code::NonLinearSet, format!("set constraint is not linear in the states: {why}"))
+                .at(file, span, "this term is not linear")
+                .hint("sets are conjunctions of linear constraints (`a*x + b*y <= c`, `abs(x - y) <= c`)"),
         );
     }
 }

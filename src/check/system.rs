@@ -61,17 +61,12 @@ impl Checker<'_> {
             match m {
                 SysMember::State { .. } => sys.states.push(var),
                 SysMember::Input { bounds, .. } => {
-                    let bounds = bounds
-                        .as_ref()
-                        .and_then(|b| self.interval(file, b, var.unit, "input bounds"));
+                    let bounds = bounds.as_ref().and_then(|b| self.interval(file, b, var.unit, "input bounds"));
                     sys.inputs.push(InputVar { var, bounds });
                 }
                 SysMember::Param { range, .. } => {
                     let r = self.interval(file, range, var.unit, "a parameter range");
-                    sys.params.push(ParamVar {
-                        var,
-                        range: r.unwrap_or(Bounds::point(0.0)),
-                    });
+                    sys.params.push(ParamVar { var, range: r.unwrap_or(Bounds::point(0.0)) });
                 }
                 SysMember::Der { .. } => {}
             }
@@ -98,16 +93,8 @@ impl Checker<'_> {
                 continue;
             };
             let lowered = self.lower(value, &scope);
-            let Some(i) = self.model.systems[index]
-                .states
-                .iter()
-                .position(|v| v.name == name.text)
-            else {
-                let candidates: Vec<String> = self.model.systems[index]
-                    .states
-                    .iter()
-                    .map(|v| v.name.clone())
-                    .collect();
+            let Some(i) = self.model.systems[index].states.iter().position(|v| v.name == name.text) else {
+                let candidates: Vec<String> = self.model.systems[index].states.iter().map(|v| v.name.clone()).collect();
                 let is_other = seen.contains_key(name.text.as_str());
                 let mut d = Diagnostic::error(
                     Code::DerOfNonState,
@@ -116,15 +103,9 @@ impl Checker<'_> {
                 .at(
                     file,
                     name.span,
-                    if is_other {
-                        "an input or parameter, not a state"
-                    } else {
-                        "no state of this name"
-                    },
+                    if is_other { "an input or parameter, not a state" } else { "no state of this name" },
                 );
-                if let Some(c) =
-                    crate::diag::did_you_mean(&name.text, candidates.iter().map(String::as_str))
-                {
+                if let Some(c) = crate::diag::did_you_mean(&name.text, candidates.iter().map(String::as_str)) {
                     d = d.hint(format!("did you mean `{c}`?"));
                 }
                 self.push(d);
@@ -132,13 +113,10 @@ impl Checker<'_> {
             };
             if let Some(prev) = der_at.get(&i) {
                 self.push(
-                    Diagnostic::error(
-                        Code::DuplicateDer,
-                        format!("state `{}` has two derivatives", name.text),
-                    )
-                    .at(file, *span, "second `der` here")
-                    .also(file, *prev, "first `der` here")
-                    .hint("each state has exactly one `der`"),
+                    Diagnostic::error(Code::DuplicateDer, format!("state `{}` has two derivatives", name.text))
+                        .at(file, *span, "second `der` here")
+                        .also(file, *prev, "first `der` here")
+                        .hint("each state has exactly one `der`"),
                 );
                 continue;
             }
@@ -153,10 +131,7 @@ impl Checker<'_> {
                         value.span,
                         dim,
                         want,
-                        &format!(
-                            "`der {}` (the unit of `{}` per second)",
-                            name.text, name.text
-                        ),
+                        &format!("`der {}` (the unit of `{}` per second)", name.text, name.text),
                     );
                 }
             }
@@ -171,15 +146,12 @@ impl Checker<'_> {
             .collect();
         for (name, span) in missing {
             self.push(
-                Diagnostic::error(
-                    Code::MissingDer,
-                    format!("state `{name}` has no derivative"),
-                )
-                .at(file, span, "declared here")
-                .hint(format!(
-                    "add `der {name} = ...` to `{}` (write `der {name} = 0` for a constant)",
-                    s.name.text
-                )),
+                Diagnostic::error(Code::MissingDer, format!("state `{name}` has no derivative"))
+                    .at(file, span, "declared here")
+                    .hint(format!(
+                        "add `der {name} = ...` to `{}` (write `der {name} = 0` for a constant)",
+                        s.name.text
+                    )),
             );
         }
     }
@@ -204,19 +176,13 @@ impl Checker<'_> {
         }
         if lo.lo > hi.hi {
             self.push(
-                Diagnostic::error(
-                    Code::BadInterval,
-                    "interval is empty: its lower end is above its upper end",
-                )
-                .at(file, i.span, "empty interval")
-                .hint("write `[lo, hi]` with lo <= hi"),
+                Diagnostic::error(Code::BadInterval, "interval is empty: its lower end is above its upper end")
+                    .at(file, i.span, "empty interval")
+                    .hint("write `[lo, hi]` with lo <= hi"),
             );
             return None;
         }
-        Some(Bounds {
-            lo: lo.lo,
-            hi: hi.hi.max(lo.lo),
-        })
+        Some(Bounds { lo: lo.lo, hi: hi.hi.max(lo.lo) })
     }
 }
 

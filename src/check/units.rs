@@ -25,18 +25,8 @@ pub enum Dim {
 }
 
 impl Unit {
-    pub const NONE: Unit = Unit {
-        m: 0,
-        s: 0,
-        kg: 0,
-        rad: 0,
-    };
-    pub const SECOND: Unit = Unit {
-        m: 0,
-        s: 1,
-        kg: 0,
-        rad: 0,
-    };
+    pub const NONE: Unit = Unit { m: 0, s: 0, kg: 0, rad: 0 };
+    pub const SECOND: Unit = Unit { m: 0, s: 1, kg: 0, rad: 0 };
 
     pub fn from_expr(u: &UnitExpr) -> Unit {
         let mut out = Unit::NONE;
@@ -81,12 +71,7 @@ impl Unit {
 impl Mul for Unit {
     type Output = Unit;
     fn mul(self, o: Unit) -> Unit {
-        Unit {
-            m: self.m + o.m,
-            s: self.s + o.s,
-            kg: self.kg + o.kg,
-            rad: self.rad + o.rad,
-        }
+        Unit { m: self.m + o.m, s: self.s + o.s, kg: self.kg + o.kg, rad: self.rad + o.rad }
     }
 }
 
@@ -121,39 +106,14 @@ impl Div for Dim {
 impl fmt::Display for Unit {
     /// `m/s^2`, `kg*m/s^2`, `1/s`, `1` for dimensionless.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let parts = [
-            ("kg", self.kg),
-            ("m", self.m),
-            ("rad", self.rad),
-            ("s", self.s),
-        ];
+        let parts = [("kg", self.kg), ("m", self.m), ("rad", self.rad), ("s", self.s)];
         let show = |name: &str, e: i32| {
-            if e == 1 {
-                name.to_string()
-            } else {
-                format!("{name}^{e}")
-            }
+            if e == 1 { name.to_string() } else { format!("{name}^{e}") }
         };
-        let num: Vec<String> = parts
-            .iter()
-            .filter(|p| p.1 > 0)
-            .map(|p| show(p.0, p.1))
-            .collect();
-        let den: Vec<String> = parts
-            .iter()
-            .filter(|p| p.1 < 0)
-            .map(|p| show(p.0, -p.1))
-            .collect();
-        let num = if num.is_empty() {
-            "1".to_string()
-        } else {
-            num.join("*")
-        };
-        if den.is_empty() {
-            write!(f, "{num}")
-        } else {
-            write!(f, "{num}/{}", den.join("/"))
-        }
+        let num: Vec<String> = parts.iter().filter(|p| p.1 > 0).map(|p| show(p.0, p.1)).collect();
+        let den: Vec<String> = parts.iter().filter(|p| p.1 < 0).map(|p| show(p.0, -p.1)).collect();
+        let num = if num.is_empty() { "1".to_string() } else { num.join("*") };
+        if den.is_empty() { write!(f, "{num}") } else { write!(f, "{num}/{}", den.join("/")) }
     }
 }
 

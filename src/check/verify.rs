@@ -2,9 +2,7 @@
 //! (control steps), the expectation and the analysis options.
 
 use super::bounds;
-use super::model::{
-    BinOp, Bounds, Control, Expectation, Method, Partition, Train, Trigger, TriggerSyntax, Verify,
-};
+use super::model::{BinOp, Bounds, Control, Expectation, Method, Partition, Train, Trigger, TriggerSyntax, Verify};
 use super::names::Global;
 use super::netfile::Activation;
 use super::{At, Checker};
@@ -63,18 +61,14 @@ impl Checker<'_> {
                         MethodSyntax::Interval => Some(Method::Interval),
                         MethodSyntax::Bernstein(d) => {
                             let degree = match d {
-                                Some(e) => self
-                                    .whole_number(file, e, "a Bernstein degree", 1, 12)
-                                    .map(|x| x as u32),
+                                Some(e) => self.whole_number(file, e, "a Bernstein degree", 1, 12).map(|x| x as u32),
                                 None => Some(DEFAULT_BERNSTEIN_DEGREE),
                             };
                             degree.map(|degree| Method::Bernstein { degree })
                         }
                         MethodSyntax::Taylor(o) => {
                             let order = match o {
-                                Some(e) => self
-                                    .whole_number(file, e, "a Taylor order", 1, 12)
-                                    .map(|x| x as u32),
+                                Some(e) => self.whole_number(file, e, "a Taylor order", 1, 12).map(|x| x as u32),
                                 None => Some(DEFAULT_TAYLOR_ORDER),
                             };
                             order.map(|order| Method::Taylor { order })
@@ -99,8 +93,7 @@ impl Checker<'_> {
                 }
                 VerifyOption::Samples(e, span) => {
                     once(self, "samples", *span);
-                    samples =
-                        self.whole_number(file, e, "the number of samples", 0, 1_000_000_000_000);
+                    samples = self.whole_number(file, e, "the number of samples", 0, 1_000_000_000_000);
                 }
                 VerifyOption::TimeLimit(e, span) => {
                     once(self, "time limit", *span);
@@ -108,7 +101,7 @@ impl Checker<'_> {
                 }
                 VerifyOption::Every(e, span) => {
                     once(self, "every", *span);
-                    period_override = self.time_value(file, e, "the control period");
+                    period_override = self.time_value(file, e, "the control period").map(|b| (b, *span));
                 }
                 VerifyOption::Trigger(t) => {
                     once(self, "trigger", t.span);
@@ -124,17 +117,11 @@ impl Checker<'_> {
             return;
         }
         if p.system != s.system {
-            let (ps, ss) = (
-                self.model.systems[p.system].name.clone(),
-                self.model.systems[s.system].name.clone(),
-            );
+            let (ps, ss) = (self.model.systems[p.system].name.clone(), self.model.systems[s.system].name.clone());
             self.push(
                 Diagnostic::error(
                     Code::SystemMismatch,
-                    format!(
-                        "planner `{}` is for `{ps}` but scenario `{}` is for `{ss}`",
-                        p.name, s.name
-                    ),
+                    format!("planner `{}` is for `{ps}` but scenario `{}` is for `{ss}`", p.name, s.name),
                 )
                 .at(file, v.planner.span, format!("for `{ps}`"))
                 .also(file, v.scenario.span, format!("for `{ss}`")),
@@ -142,42 +129,41 @@ impl Checker<'_> {
             return;
         }
         let errors_before = self.error_count();
-        let period = period_override.unwrap_or(p.period);
+        let period = period_override.map_or(p.period, |o| o.0);
+        // Where the trigger, and a period it must fit, were chosen: the overrides, if any.
+        let trigger_span = trigger_override.map_or(v.span, |t| t.1);
+        let fit_span = trigger_override.map(|t| t.1).or(period_override.map(|o| o.1)).unwrap_or(v.span);
         let hierarchical = matches!(p.control, Control::Hierarchical { .. });
         let (p_name, p_trigger) = (p.name.clone(), p.trigger);
         if let (Some((_, span)), false) = (trigger_override, hierarchical) {
             self.push(
-                Diagnostic::error(
-                    Code::BadTrigger,
-                    format!("planner `{p_name}` has no behavior layer to trigger"),
-                )
-                .at(file, span, "nothing to trigger"),
+                Diagnostic::error(Code::BadTrigger, format!("planner `{p_name}` has no behavior layer to trigger")).at(
+                    file,
+                    span,
+                    "nothing to trigger",
+                ),
             );
         }
         let trigger_syntax = trigger_override.map(|t| t.0).or(p_trigger);
         let trigger = if hierarchical {
-            self.resolve_trigger(file, v.span, trigger_syntax, period, si)
+            self.resolve_trigger(file, (trigger_span, fit_span), trigger_syntax, period, si)
         } else {
             None
         };
         let s = &self.model.scenarios[si];
         let horizon_steps = whole_steps(s.horizon, period).filter(|k| *k > 0);
         let (horizon, s_origin, s_name) = (s.horizon, s.origin, s.name.clone());
-        if horizon_steps.is_none() {
+        // A horizon taken from a reach obligation's time is reported with that obligation.
+        let from_reach = s.reach.iter().any(|r| r.time == s.horizon);
+        if horizon_steps.is_none() && !from_reach {
             self.push(
                 Diagnostic::error(
                     Code::BadTime,
                     format!("the horizon of `{s_name}` is not a whole number of control periods"),
                 )
                 .at(file, v.span, format!("control period {} s", show(period)))
-                .also(
-                    s_origin.file,
-                    s_origin.span,
-                    format!("horizon {} s", show(horizon)),
-                )
-                .hint(
-                    "make the horizon a multiple of the period (the engine analyses whole steps)",
-                ),
+                .also(s_origin.file, s_origin.span, format!("horizon {} s", show(horizon)))
+                .hint("make the horizon a multiple of the period (the engine analyses whole steps)"),
             );
         }
         let mut update_steps = Vec::new();
@@ -186,15 +172,10 @@ impl Checker<'_> {
         for u in &updates {
             let start = initial.get(u.clock).copied().unwrap_or(Bounds::point(0.0));
             let after = bounds::bin(BinOp::Sub, u.time, start);
-            match after.filter(|a| a.hi >= 0.0).and_then(|a| {
-                whole_steps(
-                    Bounds {
-                        lo: a.lo.max(0.0),
-                        hi: a.hi,
-                    },
-                    period,
-                )
-            }) {
+            match after
+                .filter(|a| a.hi >= 0.0)
+                .and_then(|a| whole_steps(Bounds { lo: a.lo.max(0.0), hi: a.hi }, period))
+            {
                 Some(k) if horizon_steps.is_none_or(|h| k <= h) => update_steps.push(k),
                 _ => {
                     self.push(
@@ -215,16 +196,8 @@ impl Checker<'_> {
                         Code::BadTime,
                         format!("reach obligation `{}` is not at a control step", r.set.name),
                     )
-                    .at(
-                        r.set.origin.file,
-                        r.set.origin.span,
-                        format!("at {} s", show(r.time)),
-                    )
-                    .also(
-                        file,
-                        v.span,
-                        format!("control period {} s", show(period)),
-                    ),
+                    .at(r.set.origin.file, r.set.origin.span, format!("at {} s", show(r.time)))
+                    .also(file, v.span, format!("control period {} s", show(period))),
                 ),
             }
         }
@@ -250,10 +223,12 @@ impl Checker<'_> {
         });
     }
 
+    /// `spans`: where the trigger was chosen, and where the period that a `trigger every`
+    /// must fit was chosen.
     fn resolve_trigger(
         &mut self,
         file: FileId,
-        span: Span,
+        spans: (Span, Span),
         t: Option<TriggerSyntax>,
         period: Bounds,
         scenario: usize,
@@ -267,24 +242,24 @@ impl Checker<'_> {
                     self.push(
                         Diagnostic::warning(
                             Code::UnusedUpdateTrigger,
-                            format!(
-                                "`trigger on update`, but scenario `{name}` has no `at` updates"
-                            ),
+                            format!("`trigger on update`, but scenario `{name}` has no `at` updates"),
                         )
-                        .at(file, span, "the behavior layer runs only at the first step")
+                        .at(file, spans.0, "the behavior layer runs only at the first step")
                         .hint("use `trigger once` to say so, or add `at` updates to the scenario"),
                     );
                 }
                 Trigger::OnUpdate
             }
-            Some(TriggerSyntax::EverySeconds(d)) => match whole_steps(d, period).filter(|k| *k > 0)
-            {
+            Some(TriggerSyntax::EverySeconds(d)) => match whole_steps(d, period).filter(|k| *k > 0) {
                 Some(steps) => Trigger::Every { steps },
                 None => {
                     self.push(
-                        Diagnostic::error(Code::BadTrigger, "the trigger interval is not a whole number of control periods")
-                            .at(file, span, format!("trigger every {} s, control period {} s", show(d), show(period)))
-                            .hint("the behavior layer runs at control steps: use a multiple of the period"),
+                        Diagnostic::error(
+                            Code::BadTrigger,
+                            "the trigger interval is not a whole number of control periods",
+                        )
+                        .at(file, spans.1, format!("trigger every {} s, control period {} s", show(d), show(period)))
+                        .hint("the behavior layer runs at control steps: use a multiple of the period"),
                     );
                     return None;
                 }
@@ -292,18 +267,8 @@ impl Checker<'_> {
         })
     }
 
-    fn expectation(
-        &mut self,
-        file: FileId,
-        e: &Expect,
-        span: Span,
-        scenario: usize,
-    ) -> Option<Expectation> {
-        let windows: Vec<String> = self.model.scenarios[scenario]
-            .windows
-            .iter()
-            .map(|w| w.name.clone())
-            .collect();
+    fn expectation(&mut self, file: FileId, e: &Expect, span: Span, scenario: usize) -> Option<Expectation> {
+        let windows: Vec<String> = self.model.scenarios[scenario].windows.iter().map(|w| w.name.clone()).collect();
         let pick = |this: &mut Self, name: Option<&ast::Name>| -> Option<usize> {
             match name {
                 Some(n) => match windows.iter().position(|w| *w == n.text) {
@@ -324,10 +289,7 @@ impl Checker<'_> {
                     } else {
                         Diagnostic::error(
                             Code::ExpectWindow,
-                            format!(
-                                "scenario `{sname}` has {} windows: say which",
-                                windows.len()
-                            ),
+                            format!("scenario `{sname}` has {} windows: say which", windows.len()),
                         )
                         .at(file, span, "which window?")
                         .hint(format!("write `expect window {} [a, b]`", windows[0]))
@@ -341,20 +303,14 @@ impl Checker<'_> {
             Expect::Safe => Expectation::Safe,
             Expect::Unsafe => Expectation::Unsafe,
             Expect::Unknown => Expectation::Unknown,
-            Expect::NoWindow => Expectation::NoWindow {
-                window: pick(self, None)?,
-            },
+            Expect::NoWindow => Expectation::NoWindow { window: pick(self, None)? },
             Expect::Window(name, range) => {
                 let w = pick(self, name.as_ref())?;
                 let state = self.model.scenarios[scenario].windows[w].state;
                 let system = self.model.scenarios[scenario].system;
                 let unit = self.model.systems[system].states[state].unit;
                 let b = self.interval(file, range, unit, "an expected window")?;
-                Expectation::Window {
-                    window: w,
-                    lo: b.lo,
-                    hi: b.hi,
-                }
+                Expectation::Window { window: w, lo: b.lo, hi: b.hi }
             }
         })
     }
@@ -373,8 +329,7 @@ impl Checker<'_> {
             _ => None,
         });
         let mut seen: Vec<&'static str> = Vec::new();
-        let (mut hidden, mut hidden_act, mut output_act) =
-            (vec![10, 10], Activation::Relu, Activation::Tanh);
+        let (mut hidden, mut hidden_act, mut output_act) = (vec![10, 10], Activation::Relu, Activation::Tanh);
         let (mut samples, mut seed, mut epochs) = (DEFAULT_TRAIN_SAMPLES, 0, None);
         for o in &t.options {
             let (key, span) = match o {
@@ -399,47 +354,43 @@ impl Checker<'_> {
                         hidden_act = self.activation_word(file, a).unwrap_or(hidden_act);
                     }
                 }
-                TrainOption::Output(a, _) => {
-                    output_act = self.activation_word(file, a).unwrap_or(output_act)
-                }
+                TrainOption::Output(a, _) => output_act = self.activation_word(file, a).unwrap_or(output_act),
                 TrainOption::Samples(e, _) => {
-                    samples = self
-                        .whole_number(file, e, "the number of samples", 1, 100_000_000)
-                        .unwrap_or(samples)
+                    samples = self.whole_number(file, e, "the number of samples", 1, 100_000_000).unwrap_or(samples)
                 }
                 TrainOption::Seed(e, _) => {
-                    seed = self
-                        .whole_number(file, e, "the seed", 0, u32::MAX as u64)
-                        .unwrap_or(seed)
+                    seed = self.whole_number(file, e, "the seed", 0, u32::MAX as u64).unwrap_or(seed)
                 }
-                TrainOption::Epochs(e, _) => {
-                    epochs = self.whole_number(file, e, "the number of epochs", 1, 1_000_000)
-                }
+                TrainOption::Epochs(e, _) => epochs = self.whole_number(file, e, "the number of epochs", 1, 1_000_000),
             }
         }
         let (Some(ti), Some(ei), Some(si)) = (target, expert, scenario) else {
             return;
         };
-        let (tp, ep, sc) = (
-            &self.model.planners[ti],
-            &self.model.planners[ei],
-            &self.model.scenarios[si],
-        );
+        let (tp, ep, sc) = (&self.model.planners[ti], &self.model.planners[ei], &self.model.scenarios[si]);
         if !tp.ok || !ep.ok || !sc.ok {
             return;
         }
-        let mut problems: Vec<(String, Span)> = Vec::new();
+        // (message, span, label) of each problem; the expert's declaration is shown too.
+        let mut problems: Vec<(String, Span, &str)> = Vec::new();
         if tp.system != ep.system || tp.system != sc.system {
             problems.push((
-                "the target planner, the expert and the scenario must be for the same system"
-                    .into(),
-                t.span,
+                "the target planner, the expert and the scenario must be for the same system".into(),
+                t.target.span.to(t.scenario.span),
+                "not all for one system",
             ));
         }
         let mut expert_nets = Vec::new();
         ep.control.clone().visit_nets(&mut |n| expert_nets.push(*n));
         if let Some(n) = expert_nets.first() {
-            problems.push((format!("the expert `{}` calls network `{}`; an expert is written with expressions only", ep.name, self.model.networks[*n].name), t.expert.span));
+            problems.push((
+                format!(
+                    "the expert `{}` calls network `{}`; an expert is written with expressions only",
+                    ep.name, self.model.networks[*n].name
+                ),
+                t.expert.span,
+                "this expert calls a network",
+            ));
         }
         match (&tp.control, &ep.control) {
             (Control::Hierarchical { modes: a, .. }, Control::Hierarchical { modes: b, .. }) => {
@@ -449,27 +400,29 @@ impl Checker<'_> {
                 y.sort_unstable();
                 if x != y {
                     problems.push((
-                        format!(
-                            "the target's modes ({}) and the expert's ({}) differ",
-                            x.join(", "),
-                            y.join(", ")
-                        ),
-                        t.span,
+                        format!("the target's modes ({}) and the expert's ({}) differ", x.join(", "), y.join(", ")),
+                        t.target.span.to(t.expert.span),
+                        "different modes",
                     ));
                 }
             }
             (Control::Hierarchical { .. }, Control::Single { .. }) => {
                 problems.push((
-                    "a hierarchical target needs a hierarchical expert (with the same modes)"
-                        .into(),
-                    t.span,
+                    "a hierarchical target needs a hierarchical expert (with the same modes)".into(),
+                    t.expert.span,
+                    "a single control law",
                 ));
             }
             _ => {}
         }
         if !problems.is_empty() {
-            for (m, span) in problems {
-                self.push(Diagnostic::error(Code::TrainMismatch, m).at(file, span, "here"));
+            let expert = ep.origin;
+            for (m, span, label) in problems {
+                self.push(Diagnostic::error(Code::TrainMismatch, m).at(file, span, label).also(
+                    expert.file,
+                    expert.span,
+                    "the expert is declared here",
+                ));
             }
             return;
         }
@@ -496,12 +449,9 @@ impl Checker<'_> {
             "linear" => Some(Activation::Linear),
             _ => {
                 self.push(
-                    Diagnostic::error(
-                        Code::UnknownOption,
-                        format!("unknown activation `{}`", a.text),
-                    )
-                    .at(file, a.span, "not an activation")
-                    .hint("activations: relu, tanh, sigmoid, linear"),
+                    Diagnostic::error(Code::UnknownOption, format!("unknown activation `{}`", a.text))
+                        .at(file, a.span, "not an activation")
+                        .hint("activations: relu, tanh, sigmoid, linear"),
                 );
                 None
             }
@@ -510,12 +460,8 @@ impl Checker<'_> {
 }
 
 /// A time for messages: the shortest decimal of the interval's midpoint.
-fn show(b: Bounds) -> String {
-    let m = if b.is_point() {
-        b.lo
-    } else {
-        (b.lo + b.hi) / 2.0
-    };
+pub(super) fn show(b: Bounds) -> String {
+    let m = if b.is_point() { b.lo } else { (b.lo + b.hi) / 2.0 };
     let s = format!("{m:.9}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

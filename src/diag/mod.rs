@@ -9,7 +9,7 @@ mod render;
 mod source;
 
 pub use codes::Code;
-pub use render::{render_json, render_terminal, DiagnosticJson};
+pub use render::{DiagnosticJson, render_json, render_terminal};
 pub use source::{FileId, LineCol, SourceMap, Span};
 
 /// How bad a diagnostic is. Errors make `hnnc check` exit 2; warnings do not.
@@ -30,11 +30,7 @@ pub struct Label {
 
 impl Label {
     pub fn new(file: FileId, span: Span, message: impl Into<String>) -> Label {
-        Label {
-            file,
-            span,
-            message: message.into(),
-        }
+        Label { file, span, message: message.into() }
     }
 }
 
@@ -65,10 +61,7 @@ impl Diagnostic {
     }
 
     pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
-        Diagnostic {
-            severity: Severity::Warning,
-            ..Diagnostic::error(code, message)
-        }
+        Diagnostic { severity: Severity::Warning, ..Diagnostic::error(code, message) }
     }
 
     /// Sets the primary label.
@@ -101,10 +94,7 @@ impl Diagnostic {
 }
 
 /// The closest candidate to `name`, if one is close enough to be a likely typo.
-pub fn did_you_mean<'a>(
-    name: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
+pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = (name.chars().count() / 3).max(1);
     candidates
         .into_iter()
@@ -130,9 +120,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for i in 1..=a.len() {
         for j in 1..=b.len() {
             let cost = usize::from(a[i - 1] != b[j - 1]);
-            let mut best = (d[i - 1][j] + 1)
-                .min(d[i][j - 1] + 1)
-                .min(d[i - 1][j - 1] + cost);
+            let mut best = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
             if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
                 best = best.min(d[i - 2][j - 2] + 1);
             }
@@ -149,10 +137,7 @@ mod tests {
     #[test]
     fn suggests_close_names_only() {
         assert_eq!(did_you_mean("kapa_s", ["kappa_s", "mu"]), Some("kappa_s"));
-        assert_eq!(
-            did_you_mean("tau_mni", ["tau_min", "tau_max"]),
-            Some("tau_min")
-        );
+        assert_eq!(did_you_mean("tau_mni", ["tau_min", "tau_max"]), Some("tau_min"));
         assert_eq!(did_you_mean("zzz", ["kappa_s", "mu"]), None);
     }
 

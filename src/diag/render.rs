@@ -2,7 +2,7 @@
 
 use super::{Diagnostic, LineCol, Severity, SourceMap};
 use codespan_reporting::diagnostic as cs;
-use codespan_reporting::term::{self, termcolor, Config, Styles, StylesWriter};
+use codespan_reporting::term::{self, Config, Styles, StylesWriter, termcolor};
 
 /// Renders diagnostics the way rustc does. `colour` adds terminal colours.
 pub fn render_terminal(map: &SourceMap, diagnostics: &[Diagnostic], colour: bool) -> String {
@@ -30,9 +30,7 @@ fn to_codespan(map: &SourceMap, d: &Diagnostic) -> cs::Diagnostic<usize> {
         Severity::Warning => cs::Severity::Warning,
     };
     let len = |f: super::FileId| map.text(f).len();
-    let clamp = |f: super::FileId, s: super::Span| {
-        s.start.min(len(f))..s.end.min(len(f)).max(s.start.min(len(f)))
-    };
+    let clamp = |f: super::FileId, s: super::Span| s.start.min(len(f))..s.end.min(len(f)).max(s.start.min(len(f)));
     let mut labels = Vec::new();
     if let Some(p) = &d.primary {
         labels.push(cs::Label::primary(p.file.0, clamp(p.file, p.span)).with_message(&p.message));
@@ -40,12 +38,8 @@ fn to_codespan(map: &SourceMap, d: &Diagnostic) -> cs::Diagnostic<usize> {
     for s in &d.secondary {
         labels.push(cs::Label::secondary(s.file.0, clamp(s.file, s.span)).with_message(&s.message));
     }
-    let notes = d
-        .hints
-        .iter()
-        .map(|h| format!("help: {h}"))
-        .chain(d.notes.iter().map(|n| format!("note: {n}")))
-        .collect();
+    let notes =
+        d.hints.iter().map(|h| format!("help: {h}")).chain(d.notes.iter().map(|n| format!("note: {n}"))).collect();
     cs::Diagnostic::new(severity)
         .with_code(d.code.as_str())
         .with_message(&d.message)

@@ -20,18 +20,12 @@ impl Span {
 
     /// The smallest span covering both.
     pub fn to(self, other: Span) -> Span {
-        Span {
-            start: self.start.min(other.start),
-            end: self.end.max(other.end),
-        }
+        Span { start: self.start.min(other.start), end: self.end.max(other.end) }
     }
 
     /// This span moved by `offset` bytes.
     pub fn shift(self, offset: usize) -> Span {
-        Span {
-            start: self.start + offset,
-            end: self.end + offset,
-        }
+        Span { start: self.start + offset, end: self.end + offset }
     }
 }
 
@@ -67,17 +61,11 @@ impl SourceMap {
     }
 
     pub fn name(&self, file: FileId) -> &str {
-        self.names
-            .get(file.0)
-            .map(String::as_str)
-            .unwrap_or("<unknown>")
+        self.names.get(file.0).map(String::as_str).unwrap_or("<unknown>")
     }
 
     pub fn text(&self, file: FileId) -> &str {
-        self.files
-            .get(file.0)
-            .map(|f| f.source().as_str())
-            .unwrap_or("")
+        self.files.get(file.0).map(|f| f.source().as_str()).unwrap_or("")
     }
 
     /// Line and column of a byte offset (clamped to the file and to a char boundary).
@@ -101,10 +89,7 @@ impl<'a> Files<'a> for SourceMap {
     type Source = &'a str;
 
     fn name(&'a self, id: usize) -> Result<&'a str, FilesError> {
-        self.names
-            .get(id)
-            .map(String::as_str)
-            .ok_or(FilesError::FileMissing)
+        self.names.get(id).map(String::as_str).ok_or(FilesError::FileMissing)
     }
 
     fn source(&'a self, id: usize) -> Result<&'a str, FilesError> {
@@ -115,11 +100,7 @@ impl<'a> Files<'a> for SourceMap {
         self.files.line_index(id, byte_index)
     }
 
-    fn line_range(
-        &'a self,
-        id: usize,
-        line_index: usize,
-    ) -> Result<std::ops::Range<usize>, FilesError> {
+    fn line_range(&'a self, id: usize, line_index: usize) -> Result<std::ops::Range<usize>, FilesError> {
         self.files.line_range(id, line_index)
     }
 }

@@ -130,7 +130,8 @@ impl Server<'_> {
 
     fn publish(&self, uri: Uri, diagnostics: Vec<lsp_types::Diagnostic>) {
         let params = PublishDiagnosticsParams { uri, diagnostics, version: None };
-        let _ = self.conn.sender.send(Message::Notification(Notification::new(PublishDiagnostics::METHOD.into(), params)));
+        let _ =
+            self.conn.sender.send(Message::Notification(Notification::new(PublishDiagnostics::METHOD.into(), params)));
     }
 
     fn request(&mut self, req: Request) -> Response {
@@ -143,7 +144,11 @@ impl Server<'_> {
             DocumentSymbolRequest::METHOD => serde_json::from_value::<lsp_types::DocumentSymbolParams>(req.params)
                 .map(|p| serde_json::to_value(self.symbols(p.text_document.uri.as_str())).unwrap_or_default()),
             _ => {
-                return Response::new_err(id, ErrorCode::MethodNotFound as i32, format!("unknown method {}", req.method))
+                return Response::new_err(
+                    id,
+                    ErrorCode::MethodNotFound as i32,
+                    format!("unknown method {}", req.method),
+                );
             }
         };
         match result {
@@ -153,7 +158,10 @@ impl Server<'_> {
     }
 
     /// The analysis of a document and the target under a position in it.
-    fn target_at(&self, p: &lsp_types::TextDocumentPositionParams) -> Option<(&Checked, &Index, lsp_types::Range, Target)> {
+    fn target_at(
+        &self,
+        p: &lsp_types::TextDocumentPositionParams,
+    ) -> Option<(&Checked, &Index, lsp_types::Range, Target)> {
         let doc = self.docs.get(p.text_document.uri.as_str())?;
         let (checked, index) = doc.analysis.as_ref()?;
         let root = checked.root?;
@@ -240,8 +248,10 @@ impl Server<'_> {
         let tops: Vec<DocumentSymbol> = (0..index.defs.len())
             .filter(|d| index.defs[*d].file == root && index.defs[*d].container.is_none())
             .map(|d| {
-                let kids: Vec<DocumentSymbol> =
-                    (0..index.defs.len()).filter(|c| index.defs[*c].container == Some(d)).map(|c| symbol(c, None)).collect();
+                let kids: Vec<DocumentSymbol> = (0..index.defs.len())
+                    .filter(|c| index.defs[*c].container == Some(d))
+                    .map(|c| symbol(c, None))
+                    .collect();
                 symbol(d, (!kids.is_empty()).then_some(kids))
             })
             .collect();

@@ -31,7 +31,7 @@ pub fn lipschitz_bound(net: &Network) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::netfile::{read_network, NetFormat};
+    use crate::check::netfile::{NetFormat, read_network};
 
     #[test]
     fn bounds_the_saturated_feedback() {

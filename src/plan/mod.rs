@@ -6,8 +6,7 @@
 //! renumbered to the ones this plan's planner uses.
 
 use crate::check::model::{
-    Bounds, Control, Expectation, Expr, LinearConstraint, LinearSet, Method, Model, Origin,
-    Partition, Trigger,
+    Bounds, Control, Expectation, Expr, LinearConstraint, LinearSet, Method, Model, Origin, Partition, Trigger,
 };
 use crate::check::netfile::{Activation, NetFormat};
 use crate::diag::SourceMap;
@@ -162,18 +161,8 @@ pub struct Settings {
 
 /// Plans for every verify block of the root file. The model must be free of errors.
 pub fn build(model: &Model, sources: &SourceMap, spec: &str) -> PlanFile {
-    let plans = model
-        .verifies
-        .iter()
-        .filter(|v| v.root)
-        .map(|v| plan_one(model, sources, v))
-        .collect();
-    PlanFile {
-        format: "hnnc-plan".to_string(),
-        version: PLAN_VERSION,
-        spec: spec.to_string(),
-        plans,
-    }
+    let plans = model.verifies.iter().filter(|v| v.root).map(|v| plan_one(model, sources, v)).collect();
+    PlanFile { format: "hnnc-plan".to_string(), version: PLAN_VERSION, spec: spec.to_string(), plans }
 }
 
 fn source_ref(sources: &SourceMap, o: Origin) -> SourceRef {
@@ -188,11 +177,7 @@ fn source_ref(sources: &SourceMap, o: Origin) -> SourceRef {
 }
 
 fn set_plan(sources: &SourceMap, s: &LinearSet) -> SetPlan {
-    SetPlan {
-        name: s.name.clone(),
-        constraints: s.constraints.clone(),
-        source: source_ref(sources, s.origin),
-    }
+    SetPlan { name: s.name.clone(), constraints: s.constraints.clone(), source: source_ref(sources, s.origin) }
 }
 
 fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify) -> ReachPlan {
@@ -208,11 +193,7 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
             order.push(*net);
         }
     });
-    let renumber: BTreeMap<usize, usize> = order
-        .iter()
-        .enumerate()
-        .map(|(new, old)| (*old, new))
-        .collect();
+    let renumber: BTreeMap<usize, usize> = order.iter().enumerate().map(|(new, old)| (*old, new)).collect();
     control.visit_nets(&mut |net| *net = renumber.get(net).copied().unwrap_or(*net));
     let networks = order
         .iter()
@@ -233,37 +214,18 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
     let unit = |u: Option<crate::check::units::Unit>| u.map(|u| u.to_string());
     let system = SystemPlan {
         name: sys.name.clone(),
-        states: sys
-            .states
-            .iter()
-            .map(|s| VarPlan {
-                name: s.name.clone(),
-                unit: unit(s.unit),
-            })
-            .collect(),
+        states: sys.states.iter().map(|s| VarPlan { name: s.name.clone(), unit: unit(s.unit) }).collect(),
         inputs: sys
             .inputs
             .iter()
-            .map(|i| InputPlan {
-                name: i.var.name.clone(),
-                unit: unit(i.var.unit),
-                bounds: i.bounds,
-            })
+            .map(|i| InputPlan { name: i.var.name.clone(), unit: unit(i.var.unit), bounds: i.bounds })
             .collect(),
         params: sys
             .params
             .iter()
-            .map(|p| ParamPlan {
-                name: p.var.name.clone(),
-                unit: unit(p.var.unit),
-                range: p.range,
-            })
+            .map(|p| ParamPlan { name: p.var.name.clone(), unit: unit(p.var.unit), range: p.range })
             .collect(),
-        flow: sys
-            .flow
-            .iter()
-            .map(|f| f.clone().unwrap_or(Expr::constant(Bounds::point(0.0))))
-            .collect(),
+        flow: sys.flow.iter().map(|f| f.clone().unwrap_or(Expr::constant(Bounds::point(0.0)))).collect(),
     };
     let updates = scenario
         .updates
@@ -271,38 +233,20 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
         .zip(&v.update_steps)
         .map(|(u, step)| UpdatePlan {
             step: *step,
-            assign: u
-                .assign
-                .iter()
-                .map(|(s, e)| StateAssign {
-                    state: *s,
-                    value: e.clone(),
-                })
-                .collect(),
+            assign: u.assign.iter().map(|(s, e)| StateAssign { state: *s, value: e.clone() }).collect(),
             source: source_ref(sources, u.origin),
         })
         .collect();
     let setup = ScenarioPlan {
         initial: scenario.initial.clone(),
         updates,
-        unsafe_sets: scenario
-            .unsafe_sets
-            .iter()
-            .map(|s| set_plan(sources, s))
-            .collect(),
-        goals: scenario
-            .goals
-            .iter()
-            .map(|s| set_plan(sources, s))
-            .collect(),
+        unsafe_sets: scenario.unsafe_sets.iter().map(|s| set_plan(sources, s)).collect(),
+        goals: scenario.goals.iter().map(|s| set_plan(sources, s)).collect(),
         reach: scenario
             .reach
             .iter()
             .zip(&v.reach_steps)
-            .map(|(r, step)| ReachObligation {
-                set: set_plan(sources, &r.set),
-                step: *step,
-            })
+            .map(|(r, step)| ReachObligation { set: set_plan(sources, &r.set), step: *step })
             .collect(),
         horizon_steps: v.horizon_steps,
         windows: scenario
@@ -322,11 +266,7 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
         source: source_ref(sources, v.origin),
         system,
         networks,
-        controller: ControllerPlan {
-            period: v.period,
-            control,
-            trigger: v.trigger,
-        },
+        controller: ControllerPlan { period: v.period, control, trigger: v.trigger },
         setup,
         settings: Settings {
             expect: v.expect.clone(),

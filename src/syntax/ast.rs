@@ -189,28 +189,10 @@ pub struct System {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum SysMember {
-    State {
-        name: Name,
-        unit: Option<UnitExpr>,
-        span: Span,
-    },
-    Input {
-        name: Name,
-        unit: Option<UnitExpr>,
-        bounds: Option<Interval>,
-        span: Span,
-    },
-    Param {
-        name: Name,
-        unit: Option<UnitExpr>,
-        range: Interval,
-        span: Span,
-    },
-    Der {
-        name: Name,
-        value: Expr,
-        span: Span,
-    },
+    State { name: Name, unit: Option<UnitExpr>, span: Span },
+    Input { name: Name, unit: Option<UnitExpr>, bounds: Option<Interval>, span: Span },
+    Param { name: Name, unit: Option<UnitExpr>, range: Interval, span: Span },
+    Der { name: Name, value: Expr, span: Span },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -319,26 +301,12 @@ pub struct SetDecl {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ScenarioMember {
     Initial(Vec<InitEntry>, Span),
-    At {
-        clock: Name,
-        time: Expr,
-        assigns: Vec<Assign>,
-        span: Span,
-    },
+    At { clock: Name, time: Expr, assigns: Vec<Assign>, span: Span },
     Unsafe(SetDecl),
     Goal(SetDecl),
-    Reach {
-        set: SetDecl,
-        time: Expr,
-    },
+    Reach { set: SetDecl, time: Expr },
     Horizon(Expr, Span),
-    Window {
-        name: Name,
-        var: Name,
-        range: Interval,
-        avoid: Vec<Comparison>,
-        span: Span,
-    },
+    Window { name: Name, var: Name, range: Interval, avoid: Vec<Comparison>, span: Span },
 }
 
 #[derive(Debug, Clone, PartialEq)]

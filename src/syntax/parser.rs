@@ -2,9 +2,9 @@
 
 use super::ast::*;
 use crate::diag::{Code, Diagnostic, FileId, Span};
+use pest::Parser;
 use pest::iterators::{Pair, Pairs};
 use pest::pratt_parser::{Assoc, Op, PrattParser};
-use pest::Parser;
 use std::cell::RefCell;
 use std::sync::OnceLock;
 
@@ -16,21 +16,11 @@ pub struct HnnParser;
 pub const MAX_EXPR_DEPTH: usize = 256;
 
 /// Parses one item's text, which starts at `offset` in the file.
-pub fn parse_item(
-    file: FileId,
-    text: &str,
-    offset: usize,
-    owner: &str,
-    diags: &mut Vec<Diagnostic>,
-) -> Option<Item> {
+pub fn parse_item(file: FileId, text: &str, offset: usize, owner: &str, diags: &mut Vec<Diagnostic>) -> Option<Item> {
     pest::set_error_detail(true);
     match HnnParser::parse(Rule::item_only, text) {
         Ok(pairs) => {
-            let mut b = Builder {
-                file,
-                offset,
-                diags,
-            };
+            let mut b = Builder { file, offset, diags };
             let pair = pairs.into_iter().find(|p| p.as_rule() != Rule::EOI)?;
             b.item(pair).ok()
         }
@@ -124,9 +114,7 @@ struct Kids<'i> {
 
 impl<'i> Kids<'i> {
     fn of(pair: Pair<'i, Rule>) -> Kids<'i> {
-        Kids {
-            inner: pair.into_inner().peekable(),
-        }
+        Kids { inner: pair.into_inner().peekable() }
     }
 
     fn next(&mut self) -> Option<Pair<'i, Rule>> {
@@ -150,11 +138,7 @@ impl<'i> Kids<'i> {
     }
 
     fn next_if(&mut self, rule: Rule) -> Option<Pair<'i, Rule>> {
-        if self.peek_rule() == Some(rule) {
-            self.next()
-        } else {
-            None
-        }
+        if self.peek_rule() == Some(rule) { self.next() } else { None }
     }
 }
 
@@ -171,9 +155,16 @@ fn pratt() -> &'static PrattParser<Rule> {
 }
 
 impl Builder<'_> {
+    /// The pair's span, ending at its last token: a rule that ends in a repetition also
+    /// holds the whitespace and comments pest skipped before trying it once more.
     fn span(&self, p: &Pair<Rule>) -> Span {
         let s = p.as_span();
-        Span::new(s.start() + self.offset, s.end() + self.offset)
+        let text = p.as_str();
+        let len = match text.as_bytes().last() {
+            Some(b) if b.is_ascii_whitespace() || *b == b'/' => super::split::code_end(text),
+            _ => text.len(),
+        };
+        Span::new(s.start() + self.offset, s.start() + len + self.offset)
     }
 
     /// The grammar guarantees the shape; if it is ever broken, say so instead of panicking.
@@ -213,12 +204,7 @@ impl Builder<'_> {
                     None => None,
                 };
                 let value = self.expr_next(&mut k, span)?;
-                Item::Const(Const {
-                    name,
-                    unit,
-                    value,
-                    span,
-                })
+                Item::Const(Const { name, unit, value, span })
             }
             Rule::system => {
                 let name = self.name(&mut k, span)?;
@@ -226,11 +212,7 @@ impl Builder<'_> {
                 while let Some(m) = k.next() {
                     members.push(self.sys_member(m)?);
                 }
-                Item::System(System {
-                    name,
-                    members,
-                    span,
-                })
+                Item::System(System { name, members, span })
             }
             Rule::network => {
                 let name = self.name(&mut k, span)?;
@@ -242,12 +224,7 @@ impl Builder<'_> {
                         options.push(self.net_option(o)?);
                     }
                 }
-                Item::Network(Network {
-                    name,
-                    path,
-                    options,
-                    span,
-                })
+                Item::Network(Network { name, path, options, span })
             }
             Rule::planner => {
                 let name = self.name(&mut k, span)?;
@@ -256,12 +233,7 @@ impl Builder<'_> {
                 while let Some(m) = k.next() {
                     members.push(self.planner_member(m)?);
                 }
-                Item::Planner(Planner {
-                    name,
-                    system,
-                    members,
-                    span,
-                })
+                Item::Planner(Planner { name, system, members, span })
             }
             Rule::scenario => {
                 let name = self.name(&mut k, span)?;
@@ -270,12 +242,7 @@ impl Builder<'_> {
                 while let Some(m) = k.next() {
                     members.push(self.scenario_member(m)?);
                 }
-                Item::Scenario(Scenario {
-                    name,
-                    system,
-                    members,
-                    span,
-                })
+                Item::Scenario(Scenario { name, system, members, span })
             }
             Rule::verify => {
                 let planner = self.name(&mut k, span)?;
@@ -284,12 +251,7 @@ impl Builder<'_> {
                 while let Some(o) = k.next() {
                     options.push(self.verify_option(o)?);
                 }
-                Item::Verify(Verify {
-                    planner,
-                    scenario,
-                    options,
-                    span,
-                })
+                Item::Verify(Verify { planner, scenario, options, span })
             }
             Rule::train => {
                 let target = self.name(&mut k, span)?;
@@ -299,13 +261,7 @@ impl Builder<'_> {
                 while let Some(o) = k.next() {
                     options.push(self.train_option(o)?);
                 }
-                Item::Train(Train {
-                    target,
-                    expert,
-                    scenario,
-                    options,
-                    span,
-                })
+                Item::Train(Train { target, expert, scenario, options, span })
             }
             _ => return self.bug(span, "unexpected item"),
         })
@@ -317,18 +273,12 @@ impl Builder<'_> {
         let span = self.span(p);
         if p.as_rule() == Rule::reserved_name {
             self.diags.push(
-                Diagnostic::error(
-                    Code::KeywordName,
-                    format!("`{}` is a keyword and cannot be a name", p.as_str()),
-                )
-                .at(self.file, span, "keyword used as a name")
-                .hint(format!("rename it, e.g. `{}_`", p.as_str())),
+                Diagnostic::error(Code::KeywordName, format!("`{}` is a keyword and cannot be a name", p.as_str()))
+                    .at(self.file, span, "keyword used as a name")
+                    .hint(format!("rename it, e.g. `{}_`", p.as_str())),
             );
         }
-        Name {
-            text: p.as_str().to_string(),
-            span,
-        }
+        Name { text: p.as_str().to_string(), span }
     }
 
     fn name(&mut self, k: &mut Kids, at: Span) -> R<Name> {
@@ -338,11 +288,7 @@ impl Builder<'_> {
 
     fn string(&mut self, p: Pair<Rule>) -> R<StringLit> {
         let span = self.span(&p);
-        let value = p
-            .into_inner()
-            .next()
-            .map(|b| b.as_str().to_string())
-            .unwrap_or_default();
+        let value = p.into_inner().next().map(|b| b.as_str().to_string()).unwrap_or_default();
         Ok(StringLit { value, span })
     }
 
@@ -379,9 +325,7 @@ impl Builder<'_> {
                                 self.diags.push(
                                     Diagnostic::error(Code::BadUnit, "unit exponent out of range")
                                         .at(self.file, fspan, "exponent too large")
-                                        .hint(
-                                            "unit exponents are whole numbers between -64 and 64",
-                                        ),
+                                        .hint("unit exponents are whole numbers between -64 and 64"),
                                 );
                                 1
                             }
@@ -408,12 +352,9 @@ impl Builder<'_> {
             Ok(v) if v.is_finite() => v,
             _ => {
                 self.diags.push(
-                    Diagnostic::error(
-                        Code::NumberRange,
-                        format!("number `{text}` is out of range"),
-                    )
-                    .at(self.file, nspan, "too large for a 64-bit float")
-                    .hint("numbers must be finite and at most about 1.8e308 in magnitude"),
+                    Diagnostic::error(Code::NumberRange, format!("number `{text}` is out of range"))
+                        .at(self.file, nspan, "too large for a 64-bit float")
+                        .hint("numbers must be finite and at most about 1.8e308 in magnitude"),
                 );
                 f64::NAN
             }
@@ -422,12 +363,7 @@ impl Builder<'_> {
             Some(u) => Some(self.unit(u)?),
             None => None,
         };
-        Ok(Quantity {
-            value,
-            text,
-            unit,
-            span,
-        })
+        Ok(Quantity { value, text, unit, span })
     }
 
     fn interval(&mut self, p: Pair<Rule>) -> R<Interval> {
@@ -451,12 +387,10 @@ impl Builder<'_> {
             Ok((e, _)) => Ok(e),
             Err(Deep::TooDeep) => {
                 self.diags.push(
-                    Diagnostic::error(
-                        Code::TooDeep,
-                        format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
-                    )
-                    .at(self.file, span, "this expression")
-                    .hint("split it using `const` items or intermediate terms"),
+                    Diagnostic::error(Code::TooDeep, format!("expression more than {MAX_EXPR_DEPTH} operations deep"))
+                        .at(self.file, span, "this expression")
+                        .note("each operator and call is one level; a chain `a + b + c + ...` is as deep as it is long")
+                        .hint("split it using `const` items or intermediate terms"),
                 );
                 Err(Stop)
             }
@@ -468,19 +402,13 @@ impl Builder<'_> {
     /// while building, so no deep tree is ever held (or dropped recursively).
     fn expr_depth(&mut self, p: Pair<Rule>) -> Result<(Expr, usize), Deep> {
         let cell = RefCell::new(self);
-        let built = pratt()
+        pratt()
             .map_primary(|prim| cell.borrow_mut().primary(prim))
             .map_prefix(|op, rhs| {
                 let (rhs, d) = rhs?;
                 let start = cell.borrow().span(&op).start;
                 let span = Span::new(start, rhs.span.end);
-                deeper(
-                    Expr {
-                        kind: ExprKind::Neg(Box::new(rhs)),
-                        span,
-                    },
-                    d,
-                )
+                deeper(Expr { kind: ExprKind::Neg(Box::new(rhs)), span }, d)
             })
             .map_postfix(|lhs, op| {
                 let (lhs, d) = lhs?;
@@ -490,13 +418,7 @@ impl Builder<'_> {
                     return Err(Deep::Stop);
                 };
                 let (idx, di) = b.expr_depth(inner)?;
-                deeper(
-                    Expr {
-                        kind: ExprKind::Index(Box::new(lhs), Box::new(idx)),
-                        span,
-                    },
-                    d.max(di),
-                )
+                deeper(Expr { kind: ExprKind::Index(Box::new(lhs), Box::new(idx)), span }, d.max(di))
             })
             .map_infix(|lhs, op, rhs| {
                 let (lhs, dl) = lhs?;
@@ -509,16 +431,9 @@ impl Builder<'_> {
                     _ => BinOp::Pow,
                 };
                 let span = lhs.span.to(rhs.span);
-                deeper(
-                    Expr {
-                        kind: ExprKind::Bin(op, Box::new(lhs), Box::new(rhs)),
-                        span,
-                    },
-                    dl.max(dr),
-                )
+                deeper(Expr { kind: ExprKind::Bin(op, Box::new(lhs), Box::new(rhs)), span }, dl.max(dr))
             })
-            .parse(p.into_inner());
-        built
+            .parse(p.into_inner())
     }
 
     fn primary(&mut self, p: Pair<Rule>) -> Result<(Expr, usize), Deep> {
@@ -526,21 +441,9 @@ impl Builder<'_> {
         match p.as_rule() {
             Rule::quantity => {
                 let q = self.quantity(p).map_err(|_| Deep::Stop)?;
-                Ok((
-                    Expr {
-                        kind: ExprKind::Num(q),
-                        span,
-                    },
-                    1,
-                ))
+                Ok((Expr { kind: ExprKind::Num(q), span }, 1))
             }
-            Rule::ident => Ok((
-                Expr {
-                    kind: ExprKind::Var(self.name_of(&p)),
-                    span,
-                },
-                1,
-            )),
+            Rule::ident => Ok((Expr { kind: ExprKind::Var(self.name_of(&p)), span }, 1)),
             Rule::paren => {
                 let Some(inner) = p.into_inner().next() else {
                     return Err(Deep::Stop);
@@ -566,13 +469,7 @@ impl Builder<'_> {
                 if depth > MAX_EXPR_DEPTH {
                     return Err(Deep::TooDeep);
                 }
-                Ok((
-                    Expr {
-                        kind: ExprKind::Call(name, args),
-                        span,
-                    },
-                    depth,
-                ))
+                Ok((Expr { kind: ExprKind::Call(name, args), span }, depth))
             }
             _ => Err(Deep::Stop),
         }
@@ -587,11 +484,7 @@ enum Deep {
 
 /// Wraps a node built over children of depth `d`, refusing trees that are too deep.
 fn deeper(e: Expr, d: usize) -> Result<(Expr, usize), Deep> {
-    if d + 1 > MAX_EXPR_DEPTH {
-        Err(Deep::TooDeep)
-    } else {
-        Ok((e, d + 1))
-    }
+    if d + 1 > MAX_EXPR_DEPTH { Err(Deep::TooDeep) } else { Ok((e, d + 1)) }
 }
 
 impl Builder<'_> {
@@ -611,27 +504,13 @@ impl Builder<'_> {
                     Some(i) => Some(self.interval(i)?),
                     None => None,
                 };
-                SysMember::Input {
-                    name,
-                    unit,
-                    bounds,
-                    span,
-                }
+                SysMember::Input { name, unit, bounds, span }
             }
             Rule::param_decl => {
                 let i = self.need(&mut k, span, "parameter range")?;
-                SysMember::Param {
-                    name,
-                    unit,
-                    range: self.interval(i)?,
-                    span,
-                }
+                SysMember::Param { name, unit, range: self.interval(i)?, span }
             }
-            Rule::der_decl => SysMember::Der {
-                name,
-                value: self.expr_next(&mut k, span)?,
-                span,
-            },
+            Rule::der_decl => SysMember::Der { name, value: self.expr_next(&mut k, span)?, span },
             _ => return self.bug(span, "system member"),
         })
     }
@@ -657,11 +536,7 @@ impl Builder<'_> {
         let mut k = Kids::of(p);
         let target = self.name(&mut k, span)?;
         let value = self.expr_next(&mut k, span)?;
-        Ok(Assign {
-            target,
-            value,
-            span,
-        })
+        Ok(Assign { target, value, span })
     }
 
     fn assigns(&mut self, k: &mut Kids) -> R<Vec<Assign>> {
@@ -697,11 +572,7 @@ impl Builder<'_> {
                 let mut k = Kids::of(p);
                 let name = self.name(&mut k, span)?;
                 let assigns = self.assigns(&mut k)?;
-                PlannerMember::Mode(Mode {
-                    name,
-                    assigns,
-                    span,
-                })
+                PlannerMember::Mode(Mode { name, assigns, span })
             }
             Rule::behavior => {
                 let mut k = Kids::of(p);
@@ -723,11 +594,7 @@ impl Builder<'_> {
                 let sel = self.need(&mut k, span, "mode selection")?;
                 let select = match sel.as_rule() {
                     Rule::argmax_modes => ModeSelect::Argmax(
-                        Kids::of(sel)
-                            .inner
-                            .filter(|p| !is_keyword(p.as_rule()))
-                            .map(|n| self.name_of(&n))
-                            .collect(),
+                        Kids::of(sel).inner.filter(|p| !is_keyword(p.as_rule())).map(|n| self.name_of(&n)).collect(),
                     ),
                     _ => {
                         let mut rules = Vec::new();
@@ -737,11 +604,7 @@ impl Builder<'_> {
                         ModeSelect::Rules(rules)
                     }
                 };
-                PlannerMember::Behavior(Behavior {
-                    source,
-                    select,
-                    span,
-                })
+                PlannerMember::Behavior(Behavior { source, select, span })
             }
             _ => return self.bug(span, "planner member"),
         })
@@ -760,11 +623,7 @@ impl Builder<'_> {
             }
             _ => None,
         };
-        Ok(ModeRule {
-            mode,
-            condition,
-            span,
-        })
+        Ok(ModeRule { mode, condition, span })
     }
 
     fn condition(&mut self, p: Pair<Rule>) -> R<Condition> {
@@ -779,11 +638,7 @@ impl Builder<'_> {
                 if parts.len() == 1 {
                     return parts.pop().map_or_else(|| self.bug(span, "condition"), Ok);
                 }
-                Ok(if or {
-                    Condition::Or(parts, span)
-                } else {
-                    Condition::And(parts, span)
-                })
+                Ok(if or { Condition::Or(parts, span) } else { Condition::And(parts, span) })
             }
             Rule::neg_cond => {
                 let mut nots = Vec::new();
@@ -827,11 +682,7 @@ impl Builder<'_> {
                 _ => operands.push(self.expr(c)?),
             }
         }
-        Ok(Comparison {
-            operands,
-            ops,
-            span,
-        })
+        Ok(Comparison { operands, ops, span })
     }
 
     fn constraints(&mut self, p: Pair<Rule>) -> R<Vec<Comparison>> {
@@ -845,11 +696,7 @@ impl Builder<'_> {
     fn set_decl(&mut self, k: &mut Kids, span: Span) -> R<SetDecl> {
         let name = self.name(k, span)?;
         let c = self.need(k, span, "constraints")?;
-        Ok(SetDecl {
-            name,
-            constraints: self.constraints(c)?,
-            span,
-        })
+        Ok(SetDecl { name, constraints: self.constraints(c)?, span })
     }
 
     fn scenario_member(&mut self, p: Pair<Rule>) -> R<ScenarioMember> {
@@ -872,11 +719,7 @@ impl Builder<'_> {
                         }
                         _ => InitValue::Eq(self.expr_next(&mut Kids::of(v), vspan)?),
                     };
-                    entries.push(InitEntry {
-                        state,
-                        value,
-                        span: espan,
-                    });
+                    entries.push(InitEntry { state, value, span: espan });
                 }
                 ScenarioMember::Initial(entries, span)
             }
@@ -884,12 +727,7 @@ impl Builder<'_> {
                 let clock = self.name(&mut k, span)?;
                 let time = self.expr_next(&mut k, span)?;
                 let assigns = self.assigns(&mut k)?;
-                ScenarioMember::At {
-                    clock,
-                    time,
-                    assigns,
-                    span,
-                }
+                ScenarioMember::At { clock, time, assigns, span }
             }
             Rule::unsafe_set => ScenarioMember::Unsafe(self.set_decl(&mut k, span)?),
             Rule::goal_set => ScenarioMember::Goal(self.set_decl(&mut k, span)?),
@@ -906,13 +744,7 @@ impl Builder<'_> {
                 let range = self.interval(i)?;
                 let c = self.need(&mut k, span, "constraints")?;
                 let avoid = self.constraints(c)?;
-                ScenarioMember::Window {
-                    name,
-                    var,
-                    range,
-                    avoid,
-                    span,
-                }
+                ScenarioMember::Window { name, var, range, avoid, span }
             }
             _ => return self.bug(span, "scenario member"),
         })
@@ -962,9 +794,7 @@ impl Builder<'_> {
                 VerifyOption::Method(method, span)
             }
             Rule::partition => match k.next() {
-                Some(e) if e.as_rule() == Rule::expr => {
-                    VerifyOption::Partition(Some(self.expr(e)?), span)
-                }
+                Some(e) if e.as_rule() == Rule::expr => VerifyOption::Partition(Some(self.expr(e)?), span),
                 _ => VerifyOption::Partition(None, span),
             },
             Rule::samples => VerifyOption::Samples(self.expr_next(&mut k, span)?, span),

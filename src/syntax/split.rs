@@ -16,9 +16,7 @@ pub const MAX_POWERS: usize = 256;
 
 /// Words that start a top-level item. They are reserved and no member starts with one,
 /// so they cut the file even inside an unclosed item (that is how recovery works).
-pub const ITEM_KEYWORDS: &[&str] = &[
-    "import", "const", "system", "network", "planner", "scenario", "verify", "train",
-];
+pub const ITEM_KEYWORDS: &[&str] = &["import", "const", "system", "network", "planner", "scenario", "verify", "train"];
 
 /// One top-level item's text range, or a stretch of text that belongs to no item.
 #[derive(Debug, Clone)]
@@ -56,11 +54,7 @@ struct Open {
 /// Cuts `text` into items. Runs in one pass over the bytes, with no recursion.
 pub fn split(file: FileId, text: &str) -> Split {
     let bytes = text.as_bytes();
-    let mut out = Split {
-        chunks: Vec::new(),
-        docs: Vec::new(),
-        diagnostics: Vec::new(),
-    };
+    let mut out = Split { chunks: Vec::new(), docs: Vec::new(), diagnostics: Vec::new() };
     let mut stack: Vec<Open> = Vec::new();
     let mut chunk_start = 0usize;
     let mut chunk_bad = false;
@@ -71,32 +65,28 @@ pub fn split(file: FileId, text: &str) -> Split {
     let mut i = 0usize;
 
     let mut has_code = false;
+    // End of the last token that is neither whitespace nor a comment.
+    let mut code_end = 0usize;
     let close_chunk = |out: &mut Split,
                        stack: &mut Vec<Open>,
                        start: usize,
                        end: usize,
                        bad: bool,
                        owner: &str,
-                       has_code: bool| {
+                       has_code: bool,
+                       code_end: usize| {
         let mut skip = bad;
         if let Some(open) = stack.last() {
             let closer = closer_of(open.delim);
-            // Point just after the item's last text, not at the next item.
-            let end = start + text[start..end].trim_end().len();
+            // Point just after the item's last code (not a trailing comment, not the
+            // next item).
+            let end = code_end.max(start).min(end);
             out.diagnostics.push(
                 Diagnostic::error(
                     Code::Unclosed,
-                    format!(
-                        "expected `{closer}` to close `{}` opened at {}",
-                        open.owner,
-                        line_col(text, open.at)
-                    ),
+                    format!("expected `{closer}` to close `{}` opened at {}", open.owner, line_col(text, open.at)),
                 )
-                .at(
-                    file,
-                    Span::new(end, end),
-                    format!("`{closer}` expected here"),
-                )
+                .at(file, Span::new(end, end), format!("`{closer}` expected here"))
                 .also(file, Span::new(open.at, open.at + 1), "opened here")
                 .hint(format!("add `{closer}` at the end of `{}`", open.owner)),
             );
@@ -104,16 +94,14 @@ pub fn split(file: FileId, text: &str) -> Split {
         }
         stack.clear();
         if has_code {
-            out.chunks.push(Chunk {
-                span: Span::new(start, end),
-                owner: owner.to_string(),
-                skip,
-            });
+            out.chunks.push(Chunk { span: Span::new(start, end), owner: owner.to_string(), skip });
         }
     };
 
     while i < bytes.len() {
         let b = bytes[i];
+        let comment = b == b'/' && matches!(bytes.get(i + 1), Some(&b'/') | Some(&b'*'));
+        let is_code = !(comment || matches!(b, b'\n' | b' ' | b'\t' | b'\r'));
         match b {
             b'\n' => {
                 line_has_code = false;
@@ -136,12 +124,9 @@ pub fn split(file: FileId, text: &str) -> Split {
                 Some(n) => i = i + 2 + n + 2,
                 None => {
                     out.diagnostics.push(
-                        Diagnostic::error(
-                            Code::UnterminatedComment,
-                            "block comment is never closed",
-                        )
-                        .at(file, Span::new(i, i + 2), "comment opened here")
-                        .hint("close it with `*/`"),
+                        Diagnostic::error(Code::UnterminatedComment, "block comment is never closed")
+                            .at(file, Span::new(i, i + 2), "comment opened here")
+                            .hint("close it with `*/`"),
                     );
                     chunk_bad = true;
                     i = bytes.len();
@@ -150,32 +135,19 @@ pub fn split(file: FileId, text: &str) -> Split {
             b'"' => {
                 line_has_code = true;
                 has_code = true;
-                let end = text[i + 1..]
-                    .find(['"', '\n'])
-                    .map_or(bytes.len(), |n| i + 1 + n);
-                i = if bytes.get(end) == Some(&b'"') {
-                    end + 1
-                } else {
-                    end
-                };
+                let end = text[i + 1..].find(['"', '\n']).map_or(bytes.len(), |n| i + 1 + n);
+                i = if bytes.get(end) == Some(&b'"') { end + 1 } else { end };
                 op_run = 0;
             }
             b'(' | b'[' | b'{' => {
                 line_has_code = true;
                 has_code = true;
-                stack.push(Open {
-                    delim: b,
-                    at: i,
-                    owner: owner.clone(),
-                });
+                stack.push(Open { delim: b, at: i, owner: owner.clone() });
                 if stack.len() > MAX_NESTING && !chunk_bad {
                     out.diagnostics.push(
-                        Diagnostic::error(
-                            Code::TooDeep,
-                            format!("brackets nested more than {MAX_NESTING} deep"),
-                        )
-                        .at(file, Span::new(i, i + 1), "too deep here")
-                        .hint("split the expression using `const` items"),
+                        Diagnostic::error(Code::TooDeep, format!("brackets nested more than {MAX_NESTING} deep"))
+                            .at(file, Span::new(i, i + 1), "too deep here")
+                            .hint("split the expression using `const` items"),
                     );
                     chunk_bad = true;
                 }
@@ -206,12 +178,9 @@ pub fn split(file: FileId, text: &str) -> Split {
                     }
                     None => {
                         out.diagnostics.push(
-                            Diagnostic::error(
-                                Code::Unmatched,
-                                format!("unmatched `{}`", b as char),
-                            )
-                            .at(file, Span::new(i, i + 1), "nothing to close here")
-                            .hint("remove it, or add the opening delimiter it belongs to"),
+                            Diagnostic::error(Code::Unmatched, format!("unmatched `{}`", b as char))
+                                .at(file, Span::new(i, i + 1), "nothing to close here")
+                                .hint("remove it, or add the opening delimiter it belongs to"),
                         );
                         chunk_bad = true;
                     }
@@ -246,15 +215,7 @@ pub fn split(file: FileId, text: &str) -> Split {
                 }
                 let word = &text[start..i];
                 if ITEM_KEYWORDS.contains(&word) {
-                    close_chunk(
-                        &mut out,
-                        &mut stack,
-                        chunk_start,
-                        start,
-                        chunk_bad,
-                        &owner,
-                        has_code,
-                    );
+                    close_chunk(&mut out, &mut stack, chunk_start, start, chunk_bad, &owner, has_code, code_end);
                     chunk_start = start;
                     chunk_bad = false;
                     chunk_powers = 0;
@@ -272,24 +233,50 @@ pub fn split(file: FileId, text: &str) -> Split {
                 i += text[i..].chars().next().map_or(1, char::len_utf8);
             }
         }
+        if is_code {
+            code_end = i;
+        }
     }
-    close_chunk(
-        &mut out,
-        &mut stack,
-        chunk_start,
-        bytes.len(),
-        chunk_bad,
-        &owner,
-        has_code,
-    );
+    close_chunk(&mut out, &mut stack, chunk_start, bytes.len(), chunk_bad, &owner, has_code, code_end);
     out
+}
+
+/// The end of the last token of `text` that is neither whitespace nor a comment (0 when
+/// there is none).
+pub fn code_end(text: &str) -> usize {
+    let bytes = text.as_bytes();
+    let (mut i, mut end) = (0usize, 0usize);
+    while i < bytes.len() {
+        match bytes[i] {
+            b' ' | b'\t' | b'\r' | b'\n' => i += 1,
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                i = text[i..].find('\n').map_or(bytes.len(), |n| i + n);
+            }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i = text[i + 2..].find("*/").map_or(bytes.len(), |n| i + 2 + n + 2);
+            }
+            b'"' => {
+                let close = text[i + 1..].find(['"', '\n']).map_or(bytes.len(), |n| i + 1 + n);
+                i = if bytes.get(close) == Some(&b'"') { close + 1 } else { close };
+                end = i;
+            }
+            _ => {
+                i += text[i..].chars().next().map_or(1, char::len_utf8);
+                end = i;
+            }
+        }
+    }
+    end
+}
+
+/// Whether `text` holds only whitespace and comments.
+pub fn is_blank(text: &str) -> bool {
+    code_end(text) == 0
 }
 
 fn next_word(text: &str, from: usize) -> &str {
     let rest = text[from..].trim_start_matches([' ', '\t']);
-    let end = rest
-        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '.'))
-        .unwrap_or(rest.len());
+    let end = rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '.')).unwrap_or(rest.len());
     &rest[..end]
 }
 
@@ -313,11 +300,7 @@ mod tests {
     use super::*;
 
     fn cut(text: &str) -> Vec<&str> {
-        split(FileId(0), text)
-            .chunks
-            .iter()
-            .map(|c| &text[c.span.start..c.span.end])
-            .collect()
+        split(FileId(0), text).chunks.iter().map(|c| &text[c.span.start..c.span.end]).collect()
     }
 
     #[test]
@@ -333,12 +316,25 @@ mod tests {
     fn reports_unclosed_brace_with_owner() {
         let s = split(FileId(0), "system Cart {\n state x\nnetwork n = \"a\"");
         assert_eq!(s.diagnostics.len(), 1);
-        assert_eq!(
-            s.diagnostics[0].message,
-            "expected `}` to close `system Cart` opened at 1:13"
-        );
+        assert_eq!(s.diagnostics[0].message, "expected `}` to close `system Cart` opened at 1:13");
         assert_eq!(s.chunks.len(), 2);
         assert!(s.chunks[0].skip && !s.chunks[1].skip);
+    }
+
+    #[test]
+    fn unclosed_brace_points_after_the_last_code() {
+        let text = "system Cart {\n der x = v   // trailing\n\nnetwork n = \"a\"";
+        let s = split(FileId(0), text);
+        let at = s.diagnostics[0].primary.as_ref().map(|l| l.span.start);
+        assert_eq!(at, text.find("v   //").map(|i| i + 1));
+    }
+
+    #[test]
+    fn code_end_skips_comments_and_whitespace() {
+        assert_eq!(code_end("const k = // todo\n/* later */\n"), 9);
+        assert_eq!(code_end("x = \"a // b\"  "), 12);
+        assert!(is_blank("  // only\n/* comments */\n"));
+        assert!(!is_blank("/* c */ x"));
     }
 
     #[test]
@@ -352,10 +348,7 @@ mod tests {
 
     #[test]
     fn collects_doc_comments() {
-        let s = split(
-            FileId(0),
-            "/// leading\nsystem A {\n state x /// trailing\n}",
-        );
+        let s = split(FileId(0), "/// leading\nsystem A {\n state x /// trailing\n}");
         assert_eq!(s.docs.len(), 2);
         assert!(!s.docs[0].trailing && s.docs[1].trailing);
         assert_eq!(s.docs[1].text, "trailing");
@@ -363,9 +356,6 @@ mod tests {
 
     #[test]
     fn keywords_in_strings_and_comments_do_not_cut() {
-        assert_eq!(
-            cut("network n = \"system.json\" // verify this\n/* train */").len(),
-            1
-        );
+        assert_eq!(cut("network n = \"system.json\" // verify this\n/* train */").len(), 1);
     }
 }

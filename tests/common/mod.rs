@@ -11,17 +11,13 @@ pub fn root() -> PathBuf {
 
 /// Options with the project's own stdlib.
 pub fn options() -> Options {
-    Options {
-        stdlib: root().join("stdlib"),
-    }
+    Options { stdlib: root().join("stdlib") }
 }
 
 /// A real hnnc JSON network: `inputs -> 4 (relu) -> outputs (tanh)`, small fixed weights.
 pub fn json_net(inputs: usize, outputs: usize) -> String {
     let row = |n: usize, k: usize| -> String {
-        let w: Vec<String> = (0..n)
-            .map(|j| format!("{:.3}", 0.1 * ((j + k) % 5) as f64 - 0.2))
-            .collect();
+        let w: Vec<String> = (0..n).map(|j| format!("{:.3}", 0.1 * ((j + k) % 5) as f64 - 0.2)).collect();
         format!("[{}]", w.join(", "))
     };
     let hidden: Vec<String> = (0..4).map(|k| row(inputs, k)).collect();
@@ -41,28 +37,14 @@ pub fn json_net(inputs: usize, outputs: usize) -> String {
 
 /// A POLAR text network `inputs -> 3 (ReLU) -> 1 (tanh)` with offset 0 and scale 1.
 pub fn polar_net(inputs: usize) -> String {
-    let mut lines = vec![
-        inputs.to_string(),
-        "1".into(),
-        "1".into(),
-        "3".into(),
-        "ReLU".into(),
-        "tanh".into(),
-    ];
+    let mut lines = vec![inputs.to_string(), "1".into(), "1".into(), "3".into(), "ReLU".into(), "tanh".into()];
     for k in 0..3 {
         for j in 0..inputs {
             lines.push(format!("{}", 0.1 * (j + k) as f64));
         }
         lines.push("0".into());
     }
-    lines.extend([
-        "0.5".to_string(),
-        "-0.5".into(),
-        "0.25".into(),
-        "0".into(),
-        "0".into(),
-        "1".into(),
-    ]);
+    lines.extend(["0.5".to_string(), "-0.5".into(), "0.25".into(), "0".into(), "0".into(), "1".into()]);
     lines.join("\n") + "\n"
 }
 

@@ -4,9 +4,9 @@
 //! free-form `"meta"`. Offsets and scales are per input / per output arrays, or one number
 //! meaning "the same for all". Dimensions and finiteness are checked by `super::validate`.
 
-use super::{mismatch_hint, sniff, Activation, Looks, NetFile, NetFileError, NetFormat};
-use serde::de::{self, Deserializer, IgnoredAny, SeqAccess, Visitor};
+use super::{Activation, Looks, NetFile, NetFileError, NetFormat, mismatch_hint, sniff};
 use serde::Deserialize;
+use serde::de::{self, Deserializer, IgnoredAny, SeqAccess, Visitor};
 
 const FORMAT_TAG: &str = "hnnc-network";
 
@@ -85,11 +85,7 @@ fn json_error(e: &serde_json::Error) -> NetFileError {
         None => &full,
     };
     let err = NetFileError::new(format!("invalid hnnc network JSON: {msg}"));
-    if e.line() > 0 {
-        err.at(format!("line {}, column {}", e.line(), e.column()))
-    } else {
-        err
-    }
+    if e.line() > 0 { err.at(format!("line {}, column {}", e.line(), e.column())) } else { err }
 }
 
 /// Reads an hnnc JSON network (dimensions are validated by the caller).
@@ -104,10 +100,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
         return Err(NetFileError::new(what).hint(mismatch_hint(&looks)));
     }
     if bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
-        return Err(NetFileError::new(
-            "the top level of an hnnc network JSON file must be an object `{ ... }`",
-        )
-        .at("line 1"));
+        return Err(
+            NetFileError::new("the top level of an hnnc network JSON file must be an object `{ ... }`").at("line 1")
+        );
     }
     let probe: Probe = serde_json::from_slice(bytes).map_err(|e| json_error(&e))?;
     match probe.format {
@@ -117,23 +112,21 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
                 "this JSON file is not an hnnc network: its \"format\" is {other}, expected \
                  \"{FORMAT_TAG}\""
             ))
-            .at("format"))
+            .at("format"));
         }
         None => {
             return Err(NetFileError::new(format!(
                 "this JSON file has no \"format\": \"{FORMAT_TAG}\" key, so it is not an hnnc \
                  network"
             ))
-            .at("format"))
+            .at("format"));
         }
     }
     match probe.version {
         Some(v) if v.as_u64() == Some(1) => {}
         Some(v) => {
-            return Err(NetFileError::new(format!(
-                "unsupported network file version {v}; this hnnc reads version 1"
-            ))
-            .at("version"))
+            return Err(NetFileError::new(format!("unsupported network file version {v}; this hnnc reads version 1"))
+                .at("version"));
         }
         None => return Err(NetFileError::new("missing \"version\": 1").at("version")),
     }
@@ -146,11 +139,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
     };
     // `inputs` may be absurd (e.g. 10^18); validate() rejects it before anything uses it,
     // so expand the input transforms only for a sane count.
-    let n_in = if raw.inputs <= super::MAX_WIDTH {
-        raw.inputs
-    } else {
-        0
-    };
+    let n_in = if raw.inputs <= super::MAX_WIDTH { raw.inputs } else { 0 };
     Ok(NetFile {
         format: NetFormat::Json,
         inputs: raw.inputs,
@@ -161,18 +150,14 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
         layers: raw
             .layers
             .into_iter()
-            .map(|l| super::Layer {
-                weights: l.weights,
-                bias: l.bias,
-                activation: l.activation,
-            })
+            .map(|l| super::Layer { weights: l.weights, bias: l.bias, activation: l.activation })
             .collect(),
     })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::{read_network, NetFormat};
+    use super::super::{NetFormat, read_network};
 
     fn read(s: &str) -> Result<super::NetFile, super::NetFileError> {
         read_network(s.as_bytes(), NetFormat::Json, None)
@@ -206,19 +191,13 @@ mod tests {
     #[test]
     fn rejects_wrong_dims() {
         let e = err(&GOOD.replace("[0, 1]]", "[0, 1, 2]]"));
-        assert!(
-            e.contains("layers[0].weights[2]") && e.contains("expected 2"),
-            "{e}"
-        );
+        assert!(e.contains("layers[0].weights[2]") && e.contains("expected 2"), "{e}");
         let e = err(&GOOD.replace("\"bias\": [0.5]", "\"bias\": [0.5, 1]"));
         assert!(e.contains("layers[1].bias"), "{e}");
         let e = err(&GOOD.replace("\"inputs\": 2", "\"inputs\": 3"));
         assert!(e.contains("layers[0].weights[0]"), "{e}");
         let e = err(&GOOD.replace("\"input_offset\": [1, 2]", "\"input_offset\": [1, 2, 3]"));
-        assert!(
-            e.contains("input_offset") && e.contains("one per input"),
-            "{e}"
-        );
+        assert!(e.contains("input_offset") && e.contains("one per input"), "{e}");
         let e = err(&GOOD.replace("\"output_scale\": [3]", "\"output_scale\": [3, 4]"));
         assert!(e.contains("output_scale"), "{e}");
         let e = err(&GOOD.replace("\"inputs\": 2", "\"inputs\": 0"));
@@ -230,10 +209,7 @@ mod tests {
     #[test]
     fn rejects_unknown_and_missing_keys() {
         let e = err(&GOOD.replace("\"meta\"", "\"extra\": 1, \"meta\""));
-        assert!(
-            e.contains("unknown field `extra`") && e.contains("line"),
-            "{e}"
-        );
+        assert!(e.contains("unknown field `extra`") && e.contains("line"), "{e}");
         let e = err(&GOOD.replace("\"activation\": \"linear\"", "\"act\": \"linear\""));
         assert!(e.contains("unknown field `act`"), "{e}");
         let e = err(&GOOD.replace("\"bias\": [0.5], ", ""));
@@ -247,10 +223,7 @@ mod tests {
     #[test]
     fn rejects_wrong_header_and_bad_numbers() {
         let e = err(&GOOD.replace("hnnc-network", "hnnc-report"));
-        assert!(
-            e.contains("not an hnnc network") && e.contains("hnnc-report"),
-            "{e}"
-        );
+        assert!(e.contains("not an hnnc network") && e.contains("hnnc-report"), "{e}");
         let e = err(&GOOD.replace("\"format\": \"hnnc-network\",", ""));
         assert!(e.contains("no \"format\""), "{e}");
         let e = err(&GOOD.replace("\"version\": 1", "\"version\": 2"));

@@ -48,7 +48,9 @@ pub enum Activation {
 }
 
 impl Activation {
-    /// The activation applied to one pre-activation value.
+    /// The activation applied to one pre-activation value (plain floating point, for
+    /// evaluation and tests; never for a verdict).
+    #[allow(clippy::disallowed_methods)]
     pub fn apply(self, z: f64) -> f64 {
         match self {
             Activation::Relu => z.max(0.0),
@@ -107,11 +109,8 @@ impl NetFile {
     /// If `x.len() != self.inputs`.
     pub fn eval(&self, x: &[f64]) -> Vec<f64> {
         assert_eq!(x.len(), self.inputs, "NetFile::eval: wrong input length");
-        let mut v: Vec<f64> = x
-            .iter()
-            .zip(self.input_offset.iter().zip(&self.input_scale))
-            .map(|(xi, (o, s))| (xi - o) * s)
-            .collect();
+        let mut v: Vec<f64> =
+            x.iter().zip(self.input_offset.iter().zip(&self.input_scale)).map(|(xi, (o, s))| (xi - o) * s).collect();
         for layer in &self.layers {
             v = layer
                 .weights
@@ -123,10 +122,7 @@ impl NetFile {
                 })
                 .collect();
         }
-        v.iter()
-            .zip(self.output_offset.iter().zip(&self.output_scale))
-            .map(|(y, (o, s))| s * (y - o))
-            .collect()
+        v.iter().zip(self.output_offset.iter().zip(&self.output_scale)).map(|(y, (o, s))| s * (y - o)).collect()
     }
 }
 
@@ -144,11 +140,7 @@ pub struct NetFileError {
 
 impl NetFileError {
     pub(crate) fn new(message: impl Into<String>) -> Self {
-        NetFileError {
-            message: message.into(),
-            location: None,
-            hint: None,
-        }
+        NetFileError { message: message.into(), location: None, hint: None }
     }
 
     pub(crate) fn at(mut self, location: impl Into<String>) -> Self {
@@ -181,10 +173,7 @@ impl std::error::Error for NetFileError {}
 /// (`.polar`, `.nn`, `.txt`, no extension, unknown extensions) -> Polar. Case-insensitive.
 /// A wrong guess is harmless: the reader reports a content mismatch with a hint.
 pub fn format_from_path(path: &str) -> NetFormat {
-    let ext = std::path::Path::new(path)
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let ext = std::path::Path::new(path).extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("json") => NetFormat::Json,
         Some("onnx") => NetFormat::Onnx,
@@ -219,7 +208,9 @@ impl ReachnnActivation {
     /// One activation for every layer (`relu`), or `hidden_output` (`relu_tanh`).
     pub fn from_word(w: &str) -> Option<ReachnnActivation> {
         match w.split_once('_') {
-            Some((h, o)) => Some(ReachnnActivation { hidden: Activation::from_word(h)?, output: Activation::from_word(o)? }),
+            Some((h, o)) => {
+                Some(ReachnnActivation { hidden: Activation::from_word(h)?, output: Activation::from_word(o)? })
+            }
             None => Activation::from_word(w).map(|a| ReachnnActivation { hidden: a, output: a }),
         }
     }
@@ -273,19 +264,13 @@ enum Looks {
 /// What text content looks like (`Json` or `Text`), or `None` for binary data: invalid
 /// UTF-8 or control characters other than tab, CR and LF.
 fn sniff_text(bytes: &[u8]) -> Option<Looks> {
-    let is_text = std::str::from_utf8(bytes).is_ok()
-        && !bytes
-            .iter()
-            .any(|&b| b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t'));
+    let is_text =
+        std::str::from_utf8(bytes).is_ok() && !bytes.iter().any(|&b| b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t'));
     if !is_text {
         return None;
     }
     let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
-    if matches!(first, Some(b'{') | Some(b'[')) {
-        Some(Looks::Json)
-    } else {
-        Some(Looks::Text)
-    }
+    if matches!(first, Some(b'{') | Some(b'[')) { Some(Looks::Json) } else { Some(Looks::Text) }
 }
 
 /// Guesses the kind of content (binary data is test-decoded as ONNX).
@@ -300,9 +285,7 @@ fn sniff(bytes: &[u8]) -> Looks {
 /// The hint for a file whose content suggests another format than the one it was read as.
 fn mismatch_hint(looks: &Looks) -> &'static str {
     match looks {
-        Looks::Json => {
-            "this looks like JSON; name the file .json or write `{ format json }` in the spec"
-        }
+        Looks::Json => "this looks like JSON; name the file .json or write `{ format json }` in the spec",
         Looks::Text => {
             "this looks like a POLAR/ReachNN text network; name the file .polar or write \
              `{ format polar }` (or `{ format reachnn; activation ... }`) in the spec"
@@ -321,11 +304,9 @@ fn validate(net: &NetFile) -> Result<(), NetFileError> {
         return Err(NetFileError::new("the network has no inputs").at("inputs"));
     }
     if net.inputs > MAX_WIDTH {
-        return Err(NetFileError::new(format!(
-            "{} inputs is more than the limit of {MAX_WIDTH}",
-            net.inputs
-        ))
-        .at("inputs"));
+        return Err(
+            NetFileError::new(format!("{} inputs is more than the limit of {MAX_WIDTH}", net.inputs)).at("inputs")
+        );
     }
     if net.layers.is_empty() {
         return Err(NetFileError::new("the network has no layers").at("layers"));
@@ -338,36 +319,29 @@ fn validate(net: &NetFile) -> Result<(), NetFileError> {
             return Err(NetFileError::new("the layer has no neurons").at(format!("layers[{k}]")));
         }
         if n > MAX_WIDTH {
-            return Err(NetFileError::new(format!(
-                "the layer has {n} neurons, more than the limit of {MAX_WIDTH}"
-            ))
-            .at(format!("layers[{k}]")));
+            return Err(NetFileError::new(format!("the layer has {n} neurons, more than the limit of {MAX_WIDTH}"))
+                .at(format!("layers[{k}]")));
         }
         if layer.bias.len() != n {
             return Err(NetFileError::new(format!(
-                "the bias has {} entries but the layer has {n} neurons (weight rows)",
-                layer.bias.len()
+                "the bias has {} but the layer has {n} neurons (weight rows)",
+                entries(layer.bias.len())
             ))
             .at(format!("layers[{k}].bias")));
         }
         for (i, row) in layer.weights.iter().enumerate() {
             if row.len() != width {
-                let what = if k == 0 {
-                    "the number of inputs".to_string()
-                } else {
-                    format!("the width of layers[{}]", k - 1)
-                };
+                let what =
+                    if k == 0 { "the number of inputs".to_string() } else { format!("the width of layers[{}]", k - 1) };
                 return Err(NetFileError::new(format!(
-                    "the weight row has {} entries, expected {width} ({what})",
-                    row.len()
+                    "the weight row has {}, expected {width} ({what})",
+                    entries(row.len())
                 ))
                 .at(format!("layers[{k}].weights[{i}]")));
             }
             if let Some(j) = row.iter().position(|w| !w.is_finite()) {
-                return Err(
-                    NetFileError::new(format!("weight {} is not finite", row[j]))
-                        .at(format!("layers[{k}].weights[{i}][{j}]")),
-                );
+                return Err(NetFileError::new(format!("weight {} is not finite", row[j]))
+                    .at(format!("layers[{k}].weights[{i}][{j}]")));
             }
         }
         check_finite(&layer.bias, &format!("layers[{k}].bias"))?;
@@ -388,23 +362,23 @@ fn validate(net: &NetFile) -> Result<(), NetFileError> {
     ];
     for (v, len, name, per) in checks {
         if v.len() != len {
-            return Err(NetFileError::new(format!(
-                "{name} has {} entries, expected {len} (one per {per})",
-                v.len()
-            ))
-            .at(name));
+            return Err(
+                NetFileError::new(format!("{name} has {}, expected {len} (one per {per})", entries(v.len()))).at(name)
+            );
         }
         check_finite(v, name)?;
     }
     Ok(())
 }
 
+/// "1 entry", "3 entries".
+fn entries(n: usize) -> String {
+    if n == 1 { "1 entry".to_string() } else { format!("{n} entries") }
+}
+
 fn check_finite(v: &[f64], name: &str) -> Result<(), NetFileError> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(j) => {
-            Err(NetFileError::new(format!("value {} is not finite", v[j]))
-                .at(format!("{name}[{j}]")))
-        }
+        Some(j) => Err(NetFileError::new(format!("value {} is not finite", v[j])).at(format!("{name}[{j}]"))),
         None => Ok(()),
     }
 }

@@ -16,8 +16,8 @@
 //! any short file under `NetFormat::Polar`, is an error.
 
 use super::{
-    mismatch_hint, sniff, Activation, Layer, Looks, NetFile, NetFileError, NetFormat,
-    ReachnnActivation, MAX_PARAMS, MAX_WIDTH,
+    Activation, Layer, Looks, MAX_PARAMS, MAX_WIDTH, NetFile, NetFileError, NetFormat, ReachnnActivation,
+    mismatch_hint, sniff,
 };
 
 /// Which text layout is expected.
@@ -36,10 +36,7 @@ const POLAR_HINT: &str = "this file has activation lines, so it is in the POLAR 
 
 /// The non-blank lines of the text as (1-based line number, trimmed content).
 fn tokens(text: &str) -> impl Iterator<Item = (usize, &str)> + Clone {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty())
+    text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())).filter(|(_, l)| !l.is_empty())
 }
 
 /// A token for an error message, shortened if long.
@@ -68,15 +65,10 @@ fn number(line: usize, tok: &str) -> Result<f64, NetFileError> {
             };
             Err(NetFileError::new(msg).at(at_line(line)))
         }
-        Err(_) if tok.split_whitespace().nth(1).is_some() => Err(NetFileError::new(format!(
-            "expected one number per line, found '{}'",
-            show(tok)
-        ))
-        .at(at_line(line))),
-        Err(_) => Err(
-            NetFileError::new(format!("expected a number, found '{}'", show(tok)))
-                .at(at_line(line)),
-        ),
+        Err(_) if tok.split_whitespace().nth(1).is_some() => {
+            Err(NetFileError::new(format!("expected one number per line, found '{}'", show(tok))).at(at_line(line)))
+        }
+        Err(_) => Err(NetFileError::new(format!("expected a number, found '{}'", show(tok))).at(at_line(line))),
     }
 }
 
@@ -103,10 +95,8 @@ impl<'a, I: Iterator<Item = (usize, &'a str)> + Clone> Header<I> {
                 self.last_line = line;
                 Ok((line, tok))
             }
-            None => Err(NetFileError::new(format!(
-                "the file ends before {what} (truncated header)"
-            ))
-            .at(at_line(self.last_line))),
+            None => Err(NetFileError::new(format!("the file ends before {what} (truncated header)"))
+                .at(at_line(self.last_line))),
         }
     }
 
@@ -115,31 +105,19 @@ impl<'a, I: Iterator<Item = (usize, &'a str)> + Clone> Header<I> {
         let (line, tok) = self.next(what)?;
         let err = |m: String| Err(NetFileError::new(m).at(at_line(line)));
         match tok.parse::<i64>() {
-            Ok(v) if v < min as i64 => err(format!(
-                "{what} must be {}, found {v}",
-                if min == 0 { "0 or more" } else { "positive" }
-            )),
-            Ok(v) if v as u64 > MAX_WIDTH as u64 => {
-                err(format!("{what} is {v}, more than the limit of {MAX_WIDTH}"))
+            Ok(v) if v < min as i64 => {
+                err(format!("{what} must be {}, found {v}", if min == 0 { "0 or more" } else { "positive" }))
             }
+            Ok(v) if v as u64 > MAX_WIDTH as u64 => err(format!("{what} is {v}, more than the limit of {MAX_WIDTH}")),
             Ok(v) => Ok(v as usize),
             Err(_) => {
                 let digits = tok.trim_start_matches(['+', '-']);
                 if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
-                    err(format!(
-                        "{what} is {}, more than the limit of {MAX_WIDTH}",
-                        show(tok)
-                    ))
+                    err(format!("{what} is {}, more than the limit of {MAX_WIDTH}", show(tok)))
                 } else if tok.parse::<f64>().is_ok() {
-                    err(format!(
-                        "{what} must be a whole number, found '{}'",
-                        show(tok)
-                    ))
+                    err(format!("{what} must be a whole number, found '{}'", show(tok)))
                 } else {
-                    err(format!(
-                        "expected {what} (a whole number), found '{}'",
-                        show(tok)
-                    ))
+                    err(format!("expected {what} (a whole number), found '{}'", show(tok)))
                 }
             }
         }
@@ -154,20 +132,12 @@ fn position(sizes: &[usize], found: usize) -> String {
         let n = w[1] * per;
         if left < n {
             let (i, j) = (left / per, left % per);
-            let what = if j == w[0] {
-                "bias".to_string()
-            } else {
-                format!("weight {}", j + 1)
-            };
+            let what = if j == w[0] { "bias".to_string() } else { format!("weight {}", j + 1) };
             return format!("layer {} (neuron {}, {what})", k + 1, i + 1);
         }
         left -= n;
     }
-    if left == 0 {
-        "the output offset".to_string()
-    } else {
-        "the output scale".to_string()
-    }
+    if left == 0 { "the output offset".to_string() } else { "the output scale".to_string() }
 }
 
 /// Decodes the bytes as text, with mismatch hints for binary and JSON content.
@@ -182,30 +152,17 @@ fn text_of(bytes: &[u8]) -> Result<&str, NetFileError> {
         return Err(NetFileError::new(what).hint(mismatch_hint(&looks)));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
+        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
         let byte = bytes.get(e.valid_up_to()).copied().unwrap_or(0);
-        NetFileError::new(format!(
-            "the file is not valid UTF-8 text (byte 0x{byte:02x})"
-        ))
-        .at(at_line(line))
-        .hint("POLAR networks are plain text, one number or word per line")
+        NetFileError::new(format!("the file is not valid UTF-8 text (byte 0x{byte:02x})"))
+            .at(at_line(line))
+            .hint("POLAR networks are plain text, one number or word per line")
     })?;
-    if let Some(pos) = text
-        .bytes()
-        .position(|b| b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t'))
-    {
-        let line = 1 + text.as_bytes()[..pos]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        return Err(
-            NetFileError::new("the file contains binary data (control characters)")
-                .at(at_line(line))
-                .hint("POLAR networks are plain text, one number or word per line"),
-        );
+    if let Some(pos) = text.bytes().position(|b| b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t')) {
+        let line = 1 + text.as_bytes()[..pos].iter().filter(|&&b| b == b'\n').count();
+        return Err(NetFileError::new("the file contains binary data (control characters)")
+            .at(at_line(line))
+            .hint("POLAR networks are plain text, one number or word per line"));
     }
     Ok(text)
 }
@@ -213,10 +170,7 @@ fn text_of(bytes: &[u8]) -> Result<&str, NetFileError> {
 /// Reads a POLAR or ReachNN text network (dimensions re-checked by the caller).
 pub(super) fn read(bytes: &[u8], variant: Variant) -> Result<NetFile, NetFileError> {
     let text = text_of(bytes)?;
-    let mut h = Header {
-        it: tokens(text),
-        last_line: 1,
-    };
+    let mut h = Header { it: tokens(text), last_line: 1 };
     let n_in = h.count("the number of inputs", 1)?;
     let n_out = h.count("the number of outputs", 1)?;
     let n_hidden = h.count("the number of hidden layers", 0)?;
@@ -253,10 +207,7 @@ pub(super) fn read(bytes: &[u8], variant: Variant) -> Result<NetFile, NetFileErr
 
     let mut params = 0usize;
     for w in sizes.windows(2) {
-        params = w[1]
-            .checked_mul(w[0] + 1)
-            .and_then(|p| p.checked_add(params))
-            .unwrap_or(usize::MAX);
+        params = w[1].checked_mul(w[0] + 1).and_then(|p| p.checked_add(params)).unwrap_or(usize::MAX);
     }
     if params > MAX_PARAMS {
         return Err(NetFileError::new(format!(
@@ -321,17 +272,9 @@ pub(super) fn read(bytes: &[u8], variant: Variant) -> Result<NetFile, NetFileErr
             weights.push(row);
             bias.push(next()?);
         }
-        layers.push(Layer {
-            weights,
-            bias,
-            activation: *act,
-        });
+        layers.push(Layer { weights, bias, activation: *act });
     }
-    let (offset, scale) = if sherlock {
-        (0.0, 1.0)
-    } else {
-        (next()?, next()?)
-    };
+    let (offset, scale) = if sherlock { (0.0, 1.0) } else { (next()?, next()?) };
     Ok(NetFile {
         format: match variant {
             Variant::Polar => NetFormat::Polar,
@@ -346,10 +289,7 @@ pub(super) fn read(bytes: &[u8], variant: Variant) -> Result<NetFile, NetFileErr
     })
 }
 
-fn read_activations<'a, I>(
-    h: &mut Header<I>,
-    n_hidden: usize,
-) -> Result<Vec<Activation>, NetFileError>
+fn read_activations<'a, I>(h: &mut Header<I>, n_hidden: usize) -> Result<Vec<Activation>, NetFileError>
 where
     I: Iterator<Item = (usize, &'a str)> + Clone,
 {
@@ -369,14 +309,14 @@ where
                     show(tok)
                 ))
                 .at(at_line(line))
-                .hint(REACHNN_HINT))
+                .hint(REACHNN_HINT));
             }
             None => {
                 return Err(NetFileError::new(format!(
                     "unknown activation '{}' for {what}; expected ReLU, sigmoid, tanh or Affine",
                     show(tok)
                 ))
-                .at(at_line(line)))
+                .at(at_line(line)));
             }
         }
     }
@@ -385,7 +325,7 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::super::{read_network, Activation, NetFileError, NetFormat, ReachnnActivation};
+    use super::super::{Activation, NetFileError, NetFormat, ReachnnActivation, read_network};
 
     /// 2 -> 2 -> 1 with ReLU then Affine, offset 1, scale 2.
     const TINY: &str = "2\n1\n1\n2\nReLU\nAffine\n1\n2\n0.5\n-1\n1\n0\n3\n-1\n0.25\n1\n2\n";
@@ -415,10 +355,7 @@ mod tests {
 
     #[test]
     fn tolerates_blank_lines_whitespace_crlf_case() {
-        let messy = format!(
-            "\n  {}  \r\n\r\n",
-            TINY.replace('\n', " \r\n\n").replace("ReLU", "relu")
-        );
+        let messy = format!("\n  {}  \r\n\r\n", TINY.replace('\n', " \r\n\n").replace("ReLU", "relu"));
         assert_eq!(polar(&messy).unwrap(), polar(TINY).unwrap());
         let bom = format!("\u{feff}{TINY}");
         assert_eq!(polar(&bom).unwrap(), polar(TINY).unwrap());
@@ -428,19 +365,13 @@ mod tests {
     fn truncated_and_extra() {
         let short = &TINY[..TINY.len() - 4]; // drops "1\n2\n"... keeps up to line 15
         let e = err(short);
-        assert!(
-            e.message.contains("needs 11") && e.message.contains("has 9"),
-            "{e}"
-        );
+        assert!(e.message.contains("needs 11") && e.message.contains("has 9"), "{e}");
         assert!(e.message.contains("the output offset"), "{e}");
         assert_eq!(e.location.as_deref(), Some("line 15"));
         let e = err(&TINY[..20]);
         assert!(e.message.contains("layer 1 (neuron"), "{e}");
         let e = err(&format!("{TINY}7\n8\n"));
-        assert!(
-            e.message.contains("2 more line") && e.message.contains("'7'"),
-            "{e}"
-        );
+        assert!(e.message.contains("2 more line") && e.message.contains("'7'"), "{e}");
         assert_eq!(e.location.as_deref(), Some("line 18"));
         let e = err("2\n1\n");
         assert!(e.message.contains("number of hidden layers"), "{e}");
@@ -465,10 +396,7 @@ mod tests {
     #[test]
     fn bad_header() {
         let e = err(&TINY.replacen("1\n1\n2\n", "1\n-1\n2\n", 1));
-        assert!(
-            e.message.contains("0 or more") && e.message.contains("-1"),
-            "{e}"
-        );
+        assert!(e.message.contains("0 or more") && e.message.contains("-1"), "{e}");
         let e = err(&TINY.replacen("2\n1\n", "-2\n1\n", 1));
         assert!(e.message.contains("positive"), "{e}");
         let e = err(&TINY.replacen("2\n1\n", "2.5\n1\n", 1));
@@ -489,48 +417,26 @@ mod tests {
         let reachnn = TINY.replace("ReLU\nAffine\n", "");
         // POLAR reader on a ReachNN file: a number where an activation should be.
         let e = err(&reachnn);
-        assert!(
-            e.hint.as_deref().unwrap_or("").contains("format reachnn"),
-            "{e}"
-        );
+        assert!(e.hint.as_deref().unwrap_or("").contains("format reachnn"), "{e}");
         assert_eq!(e.location.as_deref(), Some("line 5"));
         // ReachNN reader without activations in the spec.
         let e = read_network(reachnn.as_bytes(), NetFormat::Reachnn, None).unwrap_err();
-        assert!(
-            e.hint.as_deref().unwrap_or("").contains("activation relu"),
-            "{e}"
-        );
-        let act = ReachnnActivation {
-            hidden: Activation::Relu,
-            output: Activation::Linear,
-        };
+        assert!(e.hint.as_deref().unwrap_or("").contains("activation relu"), "{e}");
+        let act = ReachnnActivation { hidden: Activation::Relu, output: Activation::Linear };
         let net = read_network(reachnn.as_bytes(), NetFormat::Reachnn, Some(act)).unwrap();
         assert_eq!(net.format, NetFormat::Reachnn);
-        assert_eq!(
-            net.eval(&[1.0, 1.0]),
-            polar(TINY).unwrap().eval(&[1.0, 1.0])
-        );
+        assert_eq!(net.eval(&[1.0, 1.0]), polar(TINY).unwrap().eval(&[1.0, 1.0]));
         // ReachNN reader on a POLAR file.
         let e = read_network(TINY.as_bytes(), NetFormat::Reachnn, Some(act)).unwrap_err();
-        assert!(
-            e.hint.as_deref().unwrap_or("").contains("format polar"),
-            "{e}"
-        );
+        assert!(e.hint.as_deref().unwrap_or("").contains("format polar"), "{e}");
         // Sherlock: no offset/scale lines, accepted under Reachnn only.
         let sherlock = reachnn.strip_suffix("1\n2\n").unwrap();
         let net = read_network(sherlock.as_bytes(), NetFormat::Reachnn, Some(act)).unwrap();
         assert_eq!((net.output_offset[0], net.output_scale[0]), (0.0, 1.0));
         let e = err(TINY.strip_suffix("1\n2\n").unwrap());
-        assert!(
-            e.hint.as_deref().unwrap_or("").contains("offset and scale"),
-            "{e}"
-        );
+        assert!(e.hint.as_deref().unwrap_or("").contains("offset and scale"), "{e}");
         // One short is never Sherlock.
-        let e = read_network(
-            reachnn.strip_suffix("2\n").unwrap().as_bytes(),
-            NetFormat::Reachnn,
-            Some(act),
-        );
+        let e = read_network(reachnn.strip_suffix("2\n").unwrap().as_bytes(), NetFormat::Reachnn, Some(act));
         assert!(e.is_err());
     }
 
@@ -539,10 +445,7 @@ mod tests {
         let e = err("{\"format\": \"hnnc-network\"}");
         assert!(e.hint.as_deref().unwrap_or("").contains(".json"), "{e}");
         let e = read_network(b"2\n1\n\xff\xfe\n", NetFormat::Polar, None).unwrap_err();
-        assert!(
-            e.message.contains("UTF-8") && e.location.as_deref() == Some("line 3"),
-            "{e}"
-        );
+        assert!(e.message.contains("UTF-8") && e.location.as_deref() == Some("line 3"), "{e}");
         let e = read_network(b"2\n1\n\x00\x01\n", NetFormat::Polar, None).unwrap_err();
         assert!(e.message.contains("binary"), "{e}");
         let e = err("");
