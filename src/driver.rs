@@ -21,8 +21,11 @@ fn run_check(spec: &Path) -> Checked {
     check::check_file(spec, &DiskFiles, &Options::from_env())
 }
 
-fn print_diagnostics(checked: &Checked, format: Format) {
+/// Prints the diagnostics: human ones on standard error; JSON on standard output, or on
+/// standard error when standard output carries another document (`json_to_stderr`).
+fn print_diagnostics(checked: &Checked, format: Format, json_to_stderr: bool) {
     match format {
+        Format::Json if json_to_stderr => eprintln!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Json => println!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Human => {
             let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
@@ -41,7 +44,7 @@ fn print_diagnostics(checked: &Checked, format: Format) {
 /// `hnnc check SPEC`: diagnostics only.
 pub fn check(spec: &Path, format: Format) -> ExitCode {
     let checked = run_check(spec);
-    print_diagnostics(&checked, format);
+    print_diagnostics(&checked, format, false);
     if checked.has_errors() {
         ExitCode::from(EXIT_SPEC_ERRORS)
     } else {
@@ -55,8 +58,9 @@ pub fn check(spec: &Path, format: Format) -> ExitCode {
 /// `hnnc plan SPEC [-o FILE]`: the reachability plan of every verify block, as JSON.
 pub fn plan(spec: &Path, out: Option<&Path>, format: Format) -> ExitCode {
     let checked = run_check(spec);
-    if checked.has_errors() || !checked.diagnostics.is_empty() {
-        print_diagnostics(&checked, format);
+    if !checked.diagnostics.is_empty() {
+        // The plan is the one document on standard output.
+        print_diagnostics(&checked, format, true);
     }
     if checked.has_errors() {
         return ExitCode::from(EXIT_SPEC_ERRORS);

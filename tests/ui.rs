@@ -382,7 +382,7 @@ fn expected_codes() -> BTreeSet<String> {
 
 /// Codes that no input can produce yet. Each needs a UI spec once it can be produced;
 /// the test below fails when a listed code gets one, so this list only shrinks.
-const NOT_YET_EMITTED: &[Code] = &[Code::UnusedItem];
+const NOT_YET_EMITTED: &[Code] = &[];
 
 #[test]
 fn every_code_has_a_ui_spec() {

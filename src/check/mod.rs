@@ -22,7 +22,7 @@ mod verify;
 pub use files::{DiskFiles, Files, MemFiles};
 pub use model::Model;
 
-use crate::diag::{Diagnostic, FileId, SourceMap, Span};
+use crate::diag::{Code, Diagnostic, FileId, SourceMap, Span};
 use crate::syntax::Item;
 use load::{Loaded, Loader};
 use model::Origin;
@@ -177,6 +177,38 @@ impl<'a> Checker<'a> {
                     _ => {}
                 }
             }
+        }
+        self.warn_unused_networks();
+    }
+
+    /// W0002: a network that no planner calls (its file is still read and checked). Only
+    /// in a run without errors: a planner with errors may be the one that calls it.
+    fn warn_unused_networks(&mut self) {
+        if self.error_count() > 0 {
+            return;
+        }
+        let mut used = vec![false; self.model.networks.len()];
+        for p in &self.model.planners {
+            p.control.clone().visit_nets(&mut |n| {
+                if let Some(u) = used.get_mut(*n) {
+                    *u = true;
+                }
+            });
+        }
+        let unused: Vec<(String, Origin)> = self
+            .model
+            .networks
+            .iter()
+            .zip(&used)
+            .filter(|(n, u)| n.ok && !**u)
+            .map(|(n, _)| (n.name.clone(), n.origin))
+            .collect();
+        for (name, o) in unused {
+            self.push(
+                Diagnostic::warning(Code::UnusedItem, format!("network `{name}` is declared but no planner calls it"))
+                    .at(o.file, o.span, "never called")
+                    .hint("call it from a planner, or remove the `network` item"),
+            );
         }
     }
 
