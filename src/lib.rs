@@ -12,4 +12,5 @@ pub mod lsp;
 pub mod nn;
 pub mod numeric;
 pub mod plan;
+pub mod sim;
 pub mod syntax;

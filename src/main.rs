@@ -37,6 +37,22 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: FormatArg,
     },
+    /// Sample trajectories of every verify block and check them (exit 1 on a violation).
+    Simulate {
+        spec: PathBuf,
+        /// Trajectories per verify block (the initial box's corners and centre first).
+        #[arg(long, default_value_t = 10_000)]
+        samples: u64,
+        /// Seed of the random samples (results do not depend on the thread count).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Only the verify block whose planner, scenario or `PLANNER on SCENARIO` matches.
+        #[arg(long)]
+        only: Option<String>,
+        /// Write sampled trajectories (the first 100 per block) to this JSON file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Language server on standard input and output (for editors).
     Lsp,
     /// Show a network file's architecture, or its outputs at a point with `--eval`.
@@ -65,6 +81,9 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
+        Command::Simulate { spec, samples, seed, only, out } => {
+            hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
+        }
         Command::Lsp => driver::lsp(),
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())

@@ -161,3 +161,12 @@ fn net_evaluates_a_peer_polar_network_like_an_independent_reading() {
     let got: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap_or(f64::NAN);
     assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "{got} vs {want}");
 }
+
+#[test]
+fn simulate_the_shipped_example() {
+    let out = hnnc(&["simulate", "specs/examples/cart.hnn", "--samples", "2000", "--seed", "7"], &[]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("samples: 2000") && text.contains("violations: 0"), "{text}");
+    assert_eq!(hnnc(&["simulate", "specs/examples/cart.hnn", "--only", "Nothing"], &[]).status.code(), Some(2));
+}

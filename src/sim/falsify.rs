@@ -1,0 +1,157 @@
+//! Falsification for the engine: sampling of a cell, then coordinate descent on the
+//! margin to the nearest unsafe set, and a plain re-simulation of whatever it finds.
+
+use super::closed::{Loop, VIOLATED};
+use super::prog::{CompileError, LANES};
+use super::run::{replay, violated_set};
+use super::sample::Sampler;
+use crate::plan::ReachPlan;
+use serde::{Deserialize, Serialize};
+
+/// How hard to look.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Points sampled in the cell (corners, centre, then uniform).
+    pub samples: u64,
+    /// Local-search starts: the samples of smallest margin.
+    pub starts: usize,
+    /// Coordinate-descent iterations per start.
+    pub local_steps: usize,
+    pub seed: u64,
+}
+
+impl Default for Budget {
+    fn default() -> Budget {
+        Budget { samples: 1024, starts: 4, local_steps: 40, seed: 0 }
+    }
+}
+
+/// A trajectory that enters an unsafe set (or misses a reach target), confirmed by plain
+/// re-simulation. Field names follow the report format (`docs/formats.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Counterexample {
+    pub initial: Vec<f64>,
+    /// Parameter values of the trajectory (omitted when the system has none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<f64>,
+    pub times: Vec<f64>,
+    pub states: Vec<Vec<f64>>,
+    #[serde(rename = "unsafe")]
+    pub unsafe_set: String,
+    pub at: f64,
+}
+
+/// Searches the box `cell` of initial states (parameters over their whole ranges) for a
+/// counterexample of the plan. `None` also when the plan cannot be compiled for
+/// simulation: callers that falsify many cells should compile once with [`Loop::new`]
+/// (which reports why) and call [`falsify_loop`].
+pub fn falsify(
+    plan: &ReachPlan,
+    nets: &[crate::nn::Network],
+    cell: &[[f64; 2]],
+    budget: Budget,
+) -> Option<Counterexample> {
+    let lp: Result<Loop, CompileError> = Loop::new(plan, nets);
+    falsify_loop(&lp.ok()?, cell, budget)
+}
+
+/// [`falsify`] on an already compiled loop.
+pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Counterexample> {
+    let mut bounds: Vec<(f64, f64)> = cell.iter().map(|c| (c[0], c[1])).collect();
+    bounds.truncate(lp.states);
+    if bounds.len() < lp.states {
+        return None;
+    }
+    bounds.extend_from_slice(&lp.sample_box[lp.states..]);
+    let sampler = Sampler::new(bounds.clone(), budget.seed);
+    let dim = sampler.dim();
+    let mut b = lp.batch();
+    let mut starts = vec![0.0; LANES * dim];
+    // (margin, sample index, point) of the best samples.
+    let mut best: Vec<(f64, u64, Vec<f64>)> = Vec::new();
+    let mut first = 0u64;
+    while first < budget.samples {
+        let n = ((budget.samples - first) as usize).min(LANES);
+        for l in 0..n {
+            sampler.point(first + l as u64, &mut starts[l * dim..(l + 1) * dim]);
+        }
+        lp.run(&mut b, &starts[..n * dim], n, true, None);
+        for l in 0..n {
+            let p = &starts[l * dim..(l + 1) * dim];
+            if b.status[l] == VIOLATED {
+                if let Some(c) = confirm(lp, p) {
+                    return Some(c);
+                }
+            }
+            let m = b.rob[l];
+            if best.len() < budget.starts.max(1) || best.last().is_some_and(|w| m < w.0) {
+                best.push((m, first + l as u64, p.to_vec()));
+                best.sort_by(|a, c| a.0.total_cmp(&c.0).then(a.1.cmp(&c.1)));
+                best.truncate(budget.starts.max(1));
+            }
+        }
+        first += n as u64;
+    }
+    let free: Vec<usize> = sampler.free_axes().to_vec();
+    if free.is_empty() {
+        return None;
+    }
+    for (m0, _, p0) in best.into_iter().take(budget.starts) {
+        let (mut x, mut mx) = (p0, m0);
+        let mut step: Vec<f64> = (0..dim).map(|j| 0.25 * (bounds[j].1 - bounds[j].0)).collect();
+        for _ in 0..budget.local_steps {
+            // Every neighbour x +- step_j e_j, in batches of LANES.
+            let cands: Vec<Vec<f64>> = free
+                .iter()
+                .flat_map(|&j| [-1.0, 1.0].map(|s| (j, s)))
+                .map(|(j, s)| {
+                    let mut y = x.clone();
+                    y[j] = (y[j] + s * step[j]).clamp(bounds[j].0, bounds[j].1);
+                    y
+                })
+                .collect();
+            let mut improved: Option<(f64, Vec<f64>)> = None;
+            for chunk in cands.chunks(LANES) {
+                for (l, y) in chunk.iter().enumerate() {
+                    starts[l * dim..(l + 1) * dim].copy_from_slice(y);
+                }
+                lp.run(&mut b, &starts[..chunk.len() * dim], chunk.len(), true, None);
+                for (l, y) in chunk.iter().enumerate() {
+                    if b.status[l] == VIOLATED {
+                        if let Some(c) = confirm(lp, y) {
+                            return Some(c);
+                        }
+                    }
+                    let m = b.rob[l];
+                    if m < improved.as_ref().map_or(mx, |i| i.0) {
+                        improved = Some((m, y.clone()));
+                    }
+                }
+            }
+            match improved {
+                Some((m, y)) => {
+                    mx = m;
+                    x = y;
+                }
+                None => step.iter_mut().for_each(|s| *s *= 0.5),
+            }
+        }
+    }
+    None
+}
+
+/// Plain re-simulation of one start; the counterexample only if it violates again.
+fn confirm(lp: &Loop, start: &[f64]) -> Option<Counterexample> {
+    let (rec, v) = replay(lp, start);
+    let v = v?;
+    let (_, set) = violated_set(lp, v.kind);
+    let (initial, params) = start.split_at(lp.states);
+    Some(Counterexample {
+        initial: initial.to_vec(),
+        params: params.to_vec(),
+        times: rec.times,
+        states: rec.states,
+        unsafe_set: set,
+        at: v.at,
+    })
+}
