@@ -28,6 +28,23 @@ pub(super) struct Scope {
 }
 
 impl Scope {
+    /// Expressions over a system's states and parameters (not its inputs, no networks);
+    /// callers widen it with struct update syntax.
+    pub fn system(file: FileId, system: usize, what: &'static str, not_allowed: Code) -> Scope {
+        Scope {
+            file,
+            system: Some(system),
+            states: true,
+            inputs: false,
+            params: true,
+            networks: false,
+            behavior: None,
+            param_ranges: false,
+            what,
+            not_allowed,
+        }
+    }
+
     pub fn constant(file: FileId, what: &'static str) -> Scope {
         Scope {
             file,

@@ -147,19 +147,11 @@ impl Checker<'_> {
     }
 
     fn reachnn_activation(&mut self, file: crate::diag::FileId, words: &[ast::Name]) -> Option<ReachnnActivation> {
-        let one = |w: &str| match w {
-            "relu" => Some(Activation::Relu),
-            "tanh" => Some(Activation::Tanh),
-            "sigmoid" => Some(Activation::Sigmoid),
-            "linear" => Some(Activation::Linear),
-            _ => None,
-        };
         let parsed = match words {
-            [w] => match w.text.split_once('_') {
-                Some((h, o)) => one(h).zip(one(o)).map(|(hidden, output)| ReachnnActivation { hidden, output }),
-                None => one(&w.text).map(|a| ReachnnActivation { hidden: a, output: a }),
-            },
-            [h, o] => one(&h.text).zip(one(&o.text)).map(|(hidden, output)| ReachnnActivation { hidden, output }),
+            [w] => ReachnnActivation::from_word(&w.text),
+            [h, o] => Activation::from_word(&h.text)
+                .zip(Activation::from_word(&o.text))
+                .map(|(hidden, output)| ReachnnActivation { hidden, output }),
             _ => None,
         };
         if parsed.is_none() {

@@ -78,18 +78,7 @@ impl Checker<'_> {
             );
         }
         let system = system?;
-        let scope = Scope {
-            file,
-            system: Some(system),
-            states: true,
-            inputs: false,
-            params: true,
-            networks: true,
-            behavior: None,
-            param_ranges: false,
-            what: "the planner",
-            not_allowed: Code::WrongKind,
-        };
+        let scope = Scope { networks: true, ..Scope::system(file, system, "the planner", Code::WrongKind) };
         let control = match behavior {
             None => {
                 if !modes.is_empty() {

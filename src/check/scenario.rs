@@ -296,18 +296,7 @@ impl Checker<'_> {
             self.unit_mismatch(file, time.span, dim, want, &format!("clock `{}`", clock.text));
             return None;
         }
-        let scope = Scope {
-            file,
-            system: Some(system),
-            states: true,
-            inputs: false,
-            params: true,
-            networks: false,
-            behavior: None,
-            param_ranges: false,
-            what: "an update",
-            not_allowed: Code::WrongKind,
-        };
+        let scope = Scope::system(file, system, "an update", Code::WrongKind);
         let mut assign = Vec::new();
         let mut seen: HashMap<usize, Span> = HashMap::new();
         for a in assigns {

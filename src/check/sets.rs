@@ -46,18 +46,7 @@ impl Affine {
 
 /// The scope of set constraints: states, parameters and constants, nothing else.
 pub(super) fn set_scope(file: FileId, system: usize) -> Scope {
-    Scope {
-        file,
-        system: Some(system),
-        states: true,
-        inputs: false,
-        params: true,
-        networks: false,
-        behavior: None,
-        param_ranges: true,
-        what: "a set",
-        not_allowed: Code::SetNotOverStates,
-    }
+    Scope { param_ranges: true, ..Scope::system(file, system, "a set", Code::SetNotOverStates) }
 }
 
 impl Checker<'_> {

@@ -75,18 +75,7 @@ impl Checker<'_> {
         let index = self.model.systems.len();
         self.model.systems.push(sys);
 
-        let scope = Scope {
-            file,
-            system: Some(index),
-            states: true,
-            inputs: true,
-            params: true,
-            networks: false,
-            behavior: None,
-            param_ranges: false,
-            what: "a derivative",
-            not_allowed: Code::WrongKind,
-        };
+        let scope = Scope { inputs: true, ..Scope::system(file, index, "a derivative", Code::WrongKind) };
         let mut der_at: HashMap<usize, crate::diag::Span> = HashMap::new();
         for m in &s.members {
             let SysMember::Der { name, value, span } = m else {

@@ -442,12 +442,9 @@ impl Checker<'_> {
     }
 
     fn activation_word(&mut self, file: FileId, a: &ast::Name) -> Option<Activation> {
-        match a.text.as_str() {
-            "relu" => Some(Activation::Relu),
-            "tanh" => Some(Activation::Tanh),
-            "sigmoid" => Some(Activation::Sigmoid),
-            "linear" => Some(Activation::Linear),
-            _ => {
+        match Activation::from_word(&a.text) {
+            Some(act) => Some(act),
+            None => {
                 self.push(
                     Diagnostic::error(Code::UnknownOption, format!("unknown activation `{}`", a.text))
                         .at(file, a.span, "not an activation")
