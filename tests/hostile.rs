@@ -129,59 +129,9 @@ fn the_binary_exits_2_without_a_backtrace() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Words and symbols of the language, for random token streams.
-const TOKENS: &[&str] = &[
-    "system",
-    "state",
-    "input",
-    "param",
-    "der",
-    "network",
-    "planner",
-    "for",
-    "every",
-    "behavior",
-    "otherwise",
-    "argmax",
-    "trigger",
-    "once",
-    "on",
-    "update",
-    "mode",
-    "scenario",
-    "initial",
-    "at",
-    "unsafe",
-    "goal",
-    "reach",
-    "horizon",
-    "window",
-    "over",
-    "avoiding",
-    "verify",
-    "expect",
-    "safe",
-    "method",
-    "bernstein",
-    "degree",
-    "partition",
-    "auto",
-    "samples",
-    "time",
-    "limit",
-    "train",
-    "from",
-    "hidden",
-    "output",
-    "seed",
-    "import",
+/// Symbols, names and literals of the language, beside its keywords, for random token streams.
+const EXTRA_TOKENS: &[&str] = &[
     "std.vehicles",
-    "const",
-    "in",
-    "if",
-    "and",
-    "or",
-    "not",
     "x",
     "y",
     "u",
@@ -236,6 +186,11 @@ const TOKENS: &[&str] = &[
     "é",
 ];
 
+/// Every keyword of the grammar and the extra tokens.
+fn tokens() -> Vec<&'static str> {
+    hnnc::syntax::KEYWORD_WORDS.iter().chain(EXTRA_TOKENS).copied().collect()
+}
+
 fn net_file() -> Vec<u8> {
     common::json_net(2, 1).into_bytes()
 }
@@ -249,20 +204,21 @@ proptest! {
     }
 
     #[test]
-    fn random_token_streams_never_panic(idx in proptest::collection::vec(0..TOKENS.len(), 0..300)) {
-        let text: Vec<&str> = idx.iter().map(|i| TOKENS[*i]).collect();
+    fn random_token_streams_never_panic(idx in proptest::collection::vec(0..tokens().len(), 0..300)) {
+        let tokens = tokens();
+        let text: Vec<&str> = idx.iter().map(|i| tokens[*i]).collect();
         let _ = check_bytes(text.join(" ").as_bytes(), &[("n.json", net_file())]);
     }
 
     #[test]
-    fn mutated_reference_specs_never_panic(cut in 0usize..4000, insert in 0..TOKENS.len(), which in 0usize..3) {
+    fn mutated_reference_specs_never_panic(cut in 0usize..4000, insert in 0..tokens().len(), which in 0usize..3) {
         let name = ["left_turn", "highway_merging", "reach_benchmark"][which];
         let text = std::fs::read_to_string(common::root().join(format!("tests/reference/{name}.hnn"))).unwrap_or_default();
         let mut cut = cut.min(text.len());
         while !text.is_char_boundary(cut) {
             cut -= 1;
         }
-        let mutated = format!("{} {} {}", &text[..cut], TOKENS[insert], &text[cut..]);
+        let mutated = format!("{} {} {}", &text[..cut], tokens()[insert], &text[cut..]);
         let nets: Vec<(&str, Vec<u8>)> = common::reference_nets().into_iter().map(|(p, c)| (p, c.into_bytes())).collect();
         let _ = check_bytes(mutated.as_bytes(), &nets);
     }
