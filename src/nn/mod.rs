@@ -6,8 +6,10 @@
 //! dimensions are never re-checked in the inner loops. Plain evaluation is for simulation
 //! and inspection, never for a verdict: sound bounds go through `crate::numeric`.
 
+pub mod bounds;
 mod dense;
 mod lipschitz;
 
+pub use bounds::{BoundError, Method, enclose, output_ranges};
 pub use dense::{Dense, Network};
 pub use lipschitz::lipschitz_bound;
