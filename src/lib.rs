@@ -14,3 +14,4 @@ pub mod numeric;
 pub mod plan;
 pub mod sim;
 pub mod syntax;
+pub mod train;

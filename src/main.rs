@@ -38,6 +38,8 @@ enum Command {
         format: FormatArg,
     },
     /// Sample trajectories of every verify block and check them (exit 1 on a violation).
+    /// Fit the target planner's networks of every train item to its expert; write them.
+    Train { spec: PathBuf },
     Simulate {
         spec: PathBuf,
         /// Trajectories per verify block (the initial box's corners and centre first).
@@ -84,6 +86,7 @@ fn main() -> ExitCode {
         Command::Simulate { spec, samples, seed, only, out } => {
             hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
         }
+        Command::Train { spec } => hnnc::train::train_command(&spec),
         Command::Lsp => driver::lsp(),
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())
