@@ -53,7 +53,7 @@ pub fn train_command(spec: &Path) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// Diagnostics printing and the placeholder networks that let a spec whose network files
+/// Diagnostics printing and the stand-in networks that let a spec whose network files
 /// do not exist yet be checked.
 mod bootstrap {
     use super::*;
@@ -62,7 +62,7 @@ mod bootstrap {
     use std::collections::BTreeMap;
     use std::path::PathBuf;
 
-    /// The disk, except that a missing `.json` network file reads as a placeholder of the
+    /// The disk, except that a missing `.json` network file reads as a stand-in of the
     /// shape given in `shapes` (inputs, outputs), 1 x 1 until learned from the checker.
     pub struct Bootstrap {
         pub shapes: RefCell<BTreeMap<PathBuf, (usize, usize)>>,
@@ -75,7 +75,7 @@ mod bootstrap {
         }
     }
 
-    pub fn placeholder(inputs: usize, outputs: usize) -> String {
+    pub fn stand_in(inputs: usize, outputs: usize) -> String {
         let w: Vec<Vec<f64>> = vec![vec![0.0; inputs]; outputs];
         serde_json::json!({
             "format": "hnnc-network", "version": 1, "inputs": inputs,
@@ -94,7 +94,7 @@ mod bootstrap {
                         missing.push(path.to_path_buf());
                     }
                     let (i, o) = self.shapes.borrow().get(path).copied().unwrap_or((1, 1));
-                    Ok(placeholder(i, o).into_bytes())
+                    Ok(stand_in(i, o).into_bytes())
                 }
                 Err(e) => Err(e),
             }
