@@ -57,33 +57,28 @@ fn severity_word(s: Severity) -> &'static str {
     }
 }
 
+/// `file: error[E0101]: 5:13 text`, the annotation form, for both sides of a comparison.
+fn annotation(
+    f: &mut std::fmt::Formatter<'_>,
+    file: &str,
+    severity: Severity,
+    code: &str,
+    line: usize,
+    column: usize,
+    text: &str,
+) -> std::fmt::Result {
+    write!(f, "{file}: {}[{code}]: {line}:{column} {text}", severity_word(severity))
+}
+
 impl std::fmt::Display for Expected {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{}: {}[{}]: {}:{} {}",
-            self.file,
-            severity_word(self.severity),
-            self.code,
-            self.line,
-            self.column,
-            self.fragment
-        )
+        annotation(f, &self.file, self.severity, &self.code, self.line, self.column, &self.fragment)
     }
 }
 
 impl std::fmt::Display for Produced {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{}: {}[{}]: {}:{} {}",
-            self.file,
-            severity_word(self.severity),
-            self.code,
-            self.line,
-            self.column,
-            self.message
-        )
+        annotation(f, &self.file, self.severity, &self.code, self.line, self.column, &self.message)
     }
 }
 

@@ -4,15 +4,8 @@
 use crate::check::netfile::Activation;
 use crate::sim::splitmix64;
 
-/// One dense layer: `activation(W x + b)`, `W` row-major (`outputs x inputs`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Dense {
-    pub inputs: usize,
-    pub outputs: usize,
-    pub weights: Vec<f64>,
-    pub bias: Vec<f64>,
-    pub activation: Activation,
-}
+/// Layers are the network module's dense layers (`rows` outputs, `cols` inputs).
+pub use crate::nn::Dense;
 
 /// A multilayer perceptron.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,18 +57,18 @@ impl Mlp {
                 let limit = (6.0 / (i + o) as f64).sqrt();
                 let weights = (0..i * o).map(|_| (2.0 * rng.next_f64() - 1.0) * limit).collect();
                 let activation = if k + 1 == n { output } else { hidden };
-                Dense { inputs: i, outputs: o, weights, bias: vec![0.0; o], activation }
+                Dense { rows: o, cols: i, weights, bias: vec![0.0; o], activation }
             })
             .collect();
         Mlp { layers }
     }
 
     pub fn inputs(&self) -> usize {
-        self.layers.first().map_or(0, |l| l.inputs)
+        self.layers.first().map_or(0, |l| l.cols)
     }
 
     pub fn outputs(&self) -> usize {
-        self.layers.last().map_or(0, |l| l.outputs)
+        self.layers.last().map_or(0, |l| l.rows)
     }
 
     /// Number of trainable parameters (weights then biases, layer by layer).
@@ -89,9 +82,9 @@ impl Mlp {
         let mut acts = vec![x.to_vec()];
         for l in &self.layers {
             let input = &acts[acts.len() - 1];
-            let z: Vec<f64> = (0..l.outputs)
+            let z: Vec<f64> = (0..l.rows)
                 .map(|r| {
-                    let row = &l.weights[r * l.inputs..(r + 1) * l.inputs];
+                    let row = &l.weights[r * l.cols..(r + 1) * l.cols];
                     row.iter().zip(input).map(|(w, v)| w * v).sum::<f64>() + l.bias[r]
                 })
                 .collect();
@@ -140,17 +133,17 @@ impl Mlp {
             }
             let input = &acts[k];
             let base = offsets[k];
-            for r in 0..l.outputs {
+            for r in 0..l.rows {
                 let d = delta[r];
                 if d != 0.0 {
-                    let g = &mut grad[base + r * l.inputs..base + (r + 1) * l.inputs];
+                    let g = &mut grad[base + r * l.cols..base + (r + 1) * l.cols];
                     g.iter_mut().zip(input).for_each(|(gi, v)| *gi += d * v);
                 }
                 grad[base + l.weights.len() + r] += d;
             }
             if k > 0 {
-                let mut prev = vec![0.0; l.inputs];
-                for (row, d) in l.weights.chunks(l.inputs.max(1)).zip(&delta) {
+                let mut prev = vec![0.0; l.cols];
+                for (row, d) in l.weights.chunks(l.cols.max(1)).zip(&delta) {
                     prev.iter_mut().zip(row).for_each(|(p, w)| *p += d * w);
                 }
                 delta = prev;

@@ -325,7 +325,7 @@ fn network_json(
         .layers
         .iter()
         .map(|l| {
-            let rows: Vec<Vec<f64>> = l.weights.chunks(l.inputs.max(1)).map(<[f64]>::to_vec).collect();
+            let rows: Vec<Vec<f64>> = l.weights.chunks(l.cols.max(1)).map(<[f64]>::to_vec).collect();
             serde_json::json!({"weights": rows, "bias": l.bias, "activation": l.activation})
         })
         .collect();
