@@ -8,10 +8,12 @@
 pub mod check;
 pub mod diag;
 pub mod driver;
+pub mod engine;
 pub mod lsp;
 pub mod nn;
 pub mod numeric;
 pub mod plan;
+pub mod report;
 pub mod sim;
 pub mod syntax;
 pub mod train;

@@ -37,9 +37,28 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: FormatArg,
     },
-    /// Sample trajectories of every verify block and check them (exit 1 on a violation).
+    /// Verify every verify block: SAFE, UNSAFE or UNKNOWN (exit 0, 1 or 3; 2 on errors).
+    Verify {
+        spec: PathBuf,
+        /// Write the report (JSON, docs/report.md) here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Only the verify block whose planner, scenario or `PLANNER on SCENARIO` matches.
+        #[arg(long)]
+        only: Option<String>,
+        /// Worker threads (default: one per core); the answer does not depend on it.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Seconds per block before the analysis stops with UNKNOWN (overrides `time limit`).
+        #[arg(long = "time-limit")]
+        time_limit: Option<f64>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Fit the target planner's networks of every train item to its expert; write them.
     Train { spec: PathBuf },
+    /// Sample trajectories of every verify block and check them (exit 1 on a violation).
     Simulate {
         spec: PathBuf,
         /// Trajectories per verify block (the initial box's corners and centre first).
@@ -85,6 +104,10 @@ fn main() -> ExitCode {
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
         Command::Simulate { spec, samples, seed, only, out } => {
             hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
+        }
+        Command::Verify { spec, report, only, jobs, time_limit, quiet } => {
+            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet };
+            driver::verify(&spec, &args)
         }
         Command::Train { spec } => hnnc::train::train_command(&spec),
         Command::Lsp => driver::lsp(),

@@ -14,6 +14,6 @@ pub mod interval;
 pub mod rounding;
 pub mod taylor;
 
-pub use flow::{Expr, FlowError, FlowSettings, Flowpipe, Input, Segment, flowpipe, flowpipe_steps};
+pub use flow::{Expr, FlowError, FlowSettings, Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until};
 pub use interval::{DivByZero, DomainError, Interval, IntervalError};
 pub use taylor::{Polynomial, TaylorModel, TmError, Univariate};

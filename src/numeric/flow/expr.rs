@@ -10,6 +10,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 pub enum Expr {
     /// A real constant.
     Const(f64),
+    /// A real constant known only to lie in the interval (an inexact decimal).
+    Range(Interval),
     /// State `x_i`.
     State(usize),
     /// Input `u_j`.
@@ -84,7 +86,7 @@ impl Expr {
     /// Largest state, input and parameter index used, plus one each.
     pub fn arity(&self) -> (usize, usize, usize) {
         match self {
-            Expr::Const(_) => (0, 0, 0),
+            Expr::Const(_) | Expr::Range(_) => (0, 0, 0),
             Expr::State(i) => (i + 1, 0, 0),
             Expr::Input(j) => (0, j + 1, 0),
             Expr::Param(k) => (0, 0, k + 1),
@@ -102,6 +104,7 @@ impl Expr {
         let leaf = |v: &[TaylorModel], i: usize| v.get(i).cloned().ok_or(TmError::BadVariable { index: i });
         match self {
             Expr::Const(c) => TaylorModel::constant(like.nvars(), like.order(), Interval::point(*c)),
+            Expr::Range(c) => TaylorModel::constant(like.nvars(), like.order(), *c),
             Expr::State(i) => leaf(env.states, *i),
             Expr::Input(j) => leaf(env.inputs, *j),
             Expr::Param(k) => leaf(env.params, *k),
@@ -110,11 +113,16 @@ impl Expr {
             Expr::Sub(a, b) => a.eval_tm(env, like)?.sub(&b.eval_tm(env, like)?),
             Expr::Mul(a, b) => match (a.as_ref(), b.as_ref()) {
                 (Expr::Const(c), e) | (e, Expr::Const(c)) => Ok(e.eval_tm(env, like)?.mul_scalar(*c)),
+                (Expr::Range(c), e) | (e, Expr::Range(c)) => Ok(e.eval_tm(env, like)?.mul_interval(*c)),
                 _ => a.eval_tm(env, like)?.mul(&b.eval_tm(env, like)?),
             },
             Expr::Div(a, b) => match b.as_ref() {
                 Expr::Const(c) => {
                     let r = Interval::ONE.checked_div(Interval::point(*c)).map_err(|_| TmError::DivByZero)?;
+                    Ok(a.eval_tm(env, like)?.mul_interval(r))
+                }
+                Expr::Range(c) => {
+                    let r = Interval::ONE.checked_div(*c).map_err(|_| TmError::DivByZero)?;
                     Ok(a.eval_tm(env, like)?.mul_interval(r))
                 }
                 _ => a.eval_tm(env, like)?.div(&b.eval_tm(env, like)?),

@@ -13,5 +13,5 @@ mod pipe;
 mod settings;
 
 pub use expr::Expr;
-pub use pipe::{Flowpipe, Input, Segment, flowpipe, flowpipe_steps};
+pub use pipe::{Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until};
 pub use settings::{FlowError, FlowSettings};

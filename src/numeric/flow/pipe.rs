@@ -52,7 +52,7 @@ fn check(
     init: &[TaylorModel],
     inputs: &[Input],
     params: &[Interval],
-    h: f64,
+    h: Interval,
     s: &FlowSettings,
 ) -> Result<usize, FlowError> {
     let n = rhs.len();
@@ -86,7 +86,7 @@ fn check(
         }
     }
     let positive = |x: f64| x.is_finite() && x > 0.0;
-    if !positive(h) {
+    if !positive(h.lo()) || !h.is_bounded() {
         return Err(FlowError::Settings("horizon must be positive and finite"));
     }
     if !positive(s.max_step) || !positive(s.min_step) || s.min_step > s.max_step {
@@ -113,6 +113,20 @@ pub fn flowpipe(
     inputs: &[Input],
     params: &[Interval],
     h: f64,
+    settings: &FlowSettings,
+) -> Result<Flowpipe, FlowError> {
+    flowpipe_until(rhs, init, inputs, params, Interval::point(h), settings)
+}
+
+/// [`flowpipe`] over a control step whose exact length is only known to lie in `h` (a
+/// period like 0.1 s): the segments cover `[0, h.hi()]` and the end models enclose the
+/// state at every time in `h`.
+pub fn flowpipe_until(
+    rhs: &[Expr],
+    init: &[TaylorModel],
+    inputs: &[Input],
+    params: &[Interval],
+    h: Interval,
     settings: &FlowSettings,
 ) -> Result<Flowpipe, FlowError> {
     let ncell = check(rhs, init, inputs, params, h, settings)?;
@@ -155,11 +169,12 @@ pub fn flowpipe(
 
     let mut segments = Vec::new();
     let (mut t_lo, mut t_hi) = (0.0f64, 0.0f64); // encloses the exact elapsed time
-    let mut delta = settings.max_step.min(h);
+    let mut delta = settings.max_step.min(h.hi());
     loop {
-        // a non-final step must end strictly before h; otherwise step to (at least) h
-        let remaining_up = sub_up(h, t_lo);
-        let is_final = add_up(t_hi, delta) >= h;
+        // a non-final step must end strictly before h.lo(); otherwise step to (at least)
+        // h.hi(), so the last segment holds every time in h
+        let remaining_up = sub_up(h.hi(), t_lo);
+        let is_final = add_up(t_hi, delta) >= h.lo();
         let d = if is_final { remaining_up } else { delta };
         let problem = StepProblem { rhs, x0: &x, inputs: &us, params: &ps, time_var: ncell, settings };
         let outcome = problem.step(d);
@@ -199,7 +214,7 @@ pub fn flowpipe(
         if is_final {
             // tau of time h: 2 (h - T) / d - 1 for the exact start T in [t_lo, t_hi]
             let elapsed = Interval::from_bounds(t_lo, t_hi);
-            let scaled = ((Interval::point(h) - elapsed) * 2.0).checked_div(Interval::point(d));
+            let scaled = ((h - elapsed) * 2.0).checked_div(Interval::point(d));
             let tau =
                 (scaled.unwrap_or(Interval::UNIT) - Interval::ONE).intersect(Interval::UNIT).unwrap_or(Interval::UNIT);
             let end = models

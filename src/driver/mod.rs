@@ -163,3 +163,6 @@ pub fn lsp() -> ExitCode {
         }
     }
 }
+
+mod verify;
+pub use verify::{VerifyArgs, verify};

@@ -1,0 +1,165 @@
+//! `hnnc verify`: check, plan, run the engine on every selected block, print the table,
+//! write the report. Exit codes (architecture.md): 0 every block SAFE, 1 some block
+//! UNSAFE, 3 some block UNKNOWN and none UNSAFE, 2 the spec has errors.
+
+use super::{EXIT_SPEC_ERRORS, Format, print_diagnostics, run_check};
+use crate::engine::{self, Progress, Verdict};
+use crate::plan::ReachPlan;
+use crate::report::{self, Report};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Exit code: some block is UNSAFE.
+pub const EXIT_UNSAFE: u8 = 1;
+/// Exit code: some block is UNKNOWN and none is UNSAFE.
+pub const EXIT_UNKNOWN: u8 = 3;
+
+#[derive(Debug, Clone, Default)]
+pub struct VerifyArgs {
+    pub report: Option<PathBuf>,
+    pub only: Option<String>,
+    pub jobs: Option<usize>,
+    pub time_limit_s: Option<f64>,
+    pub quiet: bool,
+}
+
+/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`), or an error
+/// message listing the blocks.
+pub fn select<'a>(plans: &'a [ReachPlan], only: Option<&str>, spec: &Path) -> Result<Vec<&'a ReachPlan>, String> {
+    let selected: Vec<&ReachPlan> = plans
+        .iter()
+        .filter(|p| {
+            only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
+        })
+        .collect();
+    if !selected.is_empty() {
+        return Ok(selected);
+    }
+    let names: Vec<String> = plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
+    Err(match only {
+        Some(o) if !names.is_empty() => format!("no verify block matches `{o}`; the blocks are {}", names.join(", ")),
+        _ => format!("`{}` has no verify block", spec.display()),
+    })
+}
+
+pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_SPEC_ERRORS)
+    };
+    if let Some(t) = args.time_limit_s
+        && !(t.is_finite() && t > 0.0)
+    {
+        return fail(format!("--time-limit takes a positive number of seconds, got {t}"));
+    }
+    if args.jobs == Some(0) {
+        return fail("--jobs takes a positive number of threads".into());
+    }
+    let checked = run_check(spec);
+    if !checked.diagnostics.is_empty() {
+        print_diagnostics(&checked, Format::Human, true);
+    }
+    if checked.has_errors() {
+        return ExitCode::from(EXIT_SPEC_ERRORS);
+    }
+    let file = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
+    let selected = match select(&file.plans, args.only.as_deref(), spec) {
+        Ok(s) => s,
+        Err(e) => return fail(e),
+    };
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = args.jobs {
+        builder = builder.num_threads(j);
+    }
+    let pool = match builder.build() {
+        Ok(p) => p,
+        Err(e) => return fail(format!("cannot start {} worker threads: {e}", args.jobs.unwrap_or(0))),
+    };
+    let mut blocks = Vec::new();
+    for plan in selected {
+        let nets = match crate::sim::load_networks(plan) {
+            Ok(n) => n,
+            Err(e) => return fail(format!("`{} on {}`: {e}", plan.planner, plan.scenario)),
+        };
+        let progress = Progress::default();
+        let t0 = Instant::now();
+        let done = AtomicBool::new(false);
+        let result = std::thread::scope(|s| {
+            if !args.quiet && std::io::stderr().is_terminal() {
+                s.spawn(|| show_progress(plan, &progress, &done));
+            }
+            let opts = engine::Options { time_limit_s: args.time_limit_s, progress: Some(&progress) };
+            let r = pool.install(|| engine::verify(plan, &nets, opts));
+            done.store(true, Ordering::Relaxed);
+            r
+        });
+        blocks.push(report::block(plan, &result, t0.elapsed().as_secs_f64()));
+    }
+    print!("{}", report::table(&blocks));
+    for b in &blocks {
+        println!("{} on {}: {}", b.planner, b.scenario, b.reason);
+        if let Some(c) = &b.counterexample {
+            println!("  counterexample: initial {:?}, enters `{}` at t = {} s", c.initial, c.unsafe_set, c.at);
+        }
+        if let Some(w) = &b.window {
+            let list: Vec<String> = b.windows.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect();
+            println!(
+                "  safe windows of `{w}`: {}",
+                if list.is_empty() { "none certified".into() } else { list.join(", ") }
+            );
+        }
+    }
+    let any = |v: &str| blocks.iter().any(|b| b.verdict == v);
+    let code = if any(&Verdict::Unsafe.to_string()) {
+        EXIT_UNSAFE
+    } else if any(&Verdict::Unknown.to_string()) {
+        EXIT_UNKNOWN
+    } else {
+        0
+    };
+    if let Some(path) = &args.report {
+        let doc = Report {
+            format: "hnnc-report".into(),
+            version: report::REPORT_VERSION,
+            spec: spec.display().to_string(),
+            results: blocks,
+        };
+        let text = match serde_json::to_string_pretty(&doc) {
+            Ok(t) => t,
+            Err(e) => return fail(format!("cannot serialise the report: {e}")),
+        };
+        if let Err(e) = std::fs::write(path, text + "\n") {
+            return fail(format!("cannot write `{}`: {e}", path.display()));
+        }
+    }
+    ExitCode::from(code)
+}
+
+/// A progress bar on standard error, shown once a block runs for more than a second.
+fn show_progress(plan: &ReachPlan, p: &Progress, done: &AtomicBool) {
+    let start = Instant::now();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    while !done.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(50));
+        if bar.is_none() && start.elapsed() > Duration::from_secs(1) {
+            let b = indicatif::ProgressBar::new(plan.setup.horizon_steps as u64);
+            if let Ok(style) =
+                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})")
+            {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b.set_prefix(format!("{} on {}", plan.planner, plan.scenario));
+            bar = Some(b);
+        }
+        if let Some(b) = &bar {
+            b.set_position(p.step.load(Ordering::Relaxed) as u64);
+            b.set_message(format!("{} cells", p.cells.load(Ordering::Relaxed)));
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+}

@@ -1,0 +1,382 @@
+//! The reachability engine: executes a `ReachPlan` soundly and answers SAFE, UNSAFE or
+//! UNKNOWN with evidence (`docs/engine.md`).
+//!
+//! Architecture Invariant: SAFE is answered only when every cell of every branch was
+//! advanced over the whole horizon with sound enclosures (from `crate::numeric` and
+//! `crate::nn::bounds`) that provably avoid every unsafe set on every sub-step and meet
+//! every reach obligation; UNSAFE only with a counterexample that plain simulation
+//! (`crate::sim`) confirms. Everything else is UNKNOWN, with where and why.
+
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
+pub mod cell;
+pub mod lower;
+pub mod partition;
+pub mod sets;
+
+use crate::check::model::{Method as PlanMethod, Partition};
+use crate::nn::Network;
+use crate::nn::bounds::Method;
+use crate::numeric::{self, FlowSettings, Interval};
+use crate::plan::ReachPlan;
+use crate::sim::{Budget, Counterexample, Loop, falsify_loop};
+use std::fmt;
+use std::sync::atomic::AtomicUsize;
+use std::time::Instant;
+
+/// Default falsification samples before the analysis (`samples` in a verify block).
+pub const DEFAULT_SAMPLES: u64 = 4096;
+/// Default truncation order of the cell's Taylor models.
+pub const DEFAULT_ORDER: u32 = 5;
+/// Default network over-approximation (`method` in a verify block).
+pub const DEFAULT_METHOD: Method = Method::Taylor { order: 4 };
+
+/// Why a cell could not be advanced.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Why {
+    /// The enclosure of a sub-step may meet the unsafe set.
+    UnsafeMet { set: String, time: Interval },
+    /// The enclosure at the obligation's time is not provably inside its set.
+    ReachNotProven { set: String },
+    /// The validated integrator gave up (remainder too wide or not verified).
+    Flow(String),
+    /// A network could not be over-approximated.
+    Network(String),
+    /// An expression could not be modelled (division by a range holding zero, ...).
+    Expression(String),
+    /// The plan uses something the engine does not handle.
+    Unsupported(String),
+    /// The time limit was reached.
+    TimeLimit,
+}
+
+impl Why {
+    /// Whether a smaller cell may succeed.
+    pub fn splits(&self) -> bool {
+        !matches!(self, Why::Unsupported(_) | Why::TimeLimit)
+    }
+}
+
+impl fmt::Display for Why {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Why::UnsafeMet { set, time } => {
+                write!(f, "the enclosure may meet unsafe set `{set}` during t in [{}, {}] s", time.lo(), time.hi())
+            }
+            Why::ReachNotProven { set } => write!(f, "the enclosure is not provably inside reach target `{set}`"),
+            Why::Flow(e) => write!(f, "the flowpipe failed: {e}"),
+            Why::Network(e) => write!(f, "a network could not be over-approximated: {e}"),
+            Why::Expression(e) => write!(f, "an expression could not be modelled: {e}"),
+            Why::Unsupported(e) => write!(f, "not supported by the engine: {e}"),
+            Why::TimeLimit => write!(f, "the time limit was reached"),
+        }
+    }
+}
+
+/// Counts for the report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Cell runs (every retry after a split counts).
+    pub cells: usize,
+    pub splits: usize,
+}
+
+/// Live counters for a progress display (read from another thread).
+#[derive(Debug, Default)]
+pub struct Progress {
+    pub cells: AtomicUsize,
+    pub step: AtomicUsize,
+}
+
+/// Options of one run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options<'a> {
+    /// Wall-clock limit (overrides the block's `time limit`).
+    pub time_limit_s: Option<f64>,
+    pub progress: Option<&'a Progress>,
+}
+
+/// Everything a cell run needs, shared by all cells of a block.
+pub struct Ctx<'a> {
+    pub plan: &'a ReachPlan,
+    pub nets: &'a [Network],
+    pub method: Method,
+    pub flow: Vec<numeric::Expr>,
+    pub params: Vec<Interval>,
+    pub period: Interval,
+    pub settings: FlowSettings,
+    pub order: u32,
+    pub deadline: Option<Instant>,
+    pub progress: Option<&'a Progress>,
+}
+
+impl Ctx<'_> {
+    /// The absolute time interval of control step `k`'s start.
+    pub fn step_time(&self, k: usize) -> Interval {
+        Interval::point(k as f64) * self.period
+    }
+
+    /// The absolute time interval covered by control step `k`.
+    pub fn step_span(&self, k: usize) -> Interval {
+        self.step_time(k).hull(self.step_time(k + 1))
+    }
+
+    pub fn out_of_time(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    Safe,
+    Unsafe,
+    Unknown,
+}
+
+impl fmt::Display for Verdict {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Verdict::Safe => "safe",
+            Verdict::Unsafe => "unsafe",
+            Verdict::Unknown => "unknown",
+        })
+    }
+}
+
+/// One flowpipe entry: every state reachable by `branch` during `t` is in `bounds`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    pub branch: Vec<usize>,
+    pub step: usize,
+    pub t: Interval,
+    pub bounds: Vec<Interval>,
+}
+
+/// Where and why the analysis stopped without an answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    pub step: usize,
+    pub time: Interval,
+    pub branch: Vec<usize>,
+    pub cell: Vec<Interval>,
+    pub why: Why,
+    /// Why refinement stopped.
+    pub stopped: String,
+}
+
+/// What the engine chose and did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuning {
+    pub method: String,
+    pub order: u32,
+    pub partition: String,
+    pub rounds: Vec<partition::Round>,
+    pub falsification_samples: u64,
+}
+
+/// The answer for one verify block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockResult {
+    pub verdict: Verdict,
+    pub reason: String,
+    pub stats: Stats,
+    pub flowpipe: Vec<Entry>,
+    pub counterexample: Option<Counterexample>,
+    /// Per window of the scenario: the maximal safe intervals (empty unless certified).
+    pub windows: Vec<Vec<[f64; 2]>>,
+    pub unknown: Option<Unknown>,
+    pub tuning: Tuning,
+}
+
+/// Bisections of one gridded cell before refinement stops.
+pub const MAX_DEPTH: u32 = 12;
+/// Cell runs per block before refinement stops.
+pub const MAX_CELLS: usize = 200_000;
+
+fn method_of(m: Option<PlanMethod>) -> Method {
+    match m {
+        None => DEFAULT_METHOD,
+        Some(PlanMethod::Interval) => Method::Interval,
+        Some(PlanMethod::Bernstein { degree }) => Method::Bernstein { degree },
+        Some(PlanMethod::Taylor { order }) => Method::Taylor { order },
+    }
+}
+
+/// Runs the plan: falsification first, then partition and union.
+pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockResult {
+    let start = Instant::now();
+    let method = method_of(plan.settings.method);
+    let limit = opts.time_limit_s.or(plan.settings.time_limit_s);
+    let deadline = limit.filter(|s| s.is_finite() && *s > 0.0).map(|s| start + std::time::Duration::from_secs_f64(s));
+    let samples = plan.settings.samples.unwrap_or(DEFAULT_SAMPLES);
+    let period = Interval::from_bounds(plan.controller.period.lo, plan.controller.period.hi);
+    let partition = match plan.settings.partition {
+        Partition::Auto => "auto".to_string(),
+        Partition::Fixed { width } => format!("{width}"),
+    };
+    let tuning = Tuning {
+        method: method.to_string(),
+        order: DEFAULT_ORDER,
+        partition,
+        rounds: Vec::new(),
+        falsification_samples: samples,
+    };
+    let mut result = BlockResult {
+        verdict: Verdict::Unknown,
+        reason: String::new(),
+        stats: Stats::default(),
+        flowpipe: Vec::new(),
+        counterexample: None,
+        windows: vec![Vec::new(); plan.setup.windows.len()],
+        unknown: None,
+        tuning,
+    };
+
+    // Falsification first: a counterexample settles the block.
+    let lp = Loop::new(plan, nets).ok();
+    let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|b| [b.lo, b.hi]).collect();
+    if let Some(lp) = &lp
+        && let Some(c) = falsify_loop(lp, &initial, Budget { samples, ..Budget::default() })
+    {
+        result.verdict = Verdict::Unsafe;
+        result.reason = format!(
+            "a simulated trajectory enters `{}` at t = {} s (found by sampling {} initial states)",
+            c.unsafe_set, c.at, samples
+        );
+        result.counterexample = Some(c);
+        return result;
+    }
+
+    let flow: Result<Vec<numeric::Expr>, Why> = plan.system.flow.iter().map(lower::flow_expr).collect();
+    let flow = match flow {
+        Ok(f) => f,
+        Err(why) => {
+            result.reason = why.to_string();
+            return result;
+        }
+    };
+    let settings = FlowSettings {
+        order: DEFAULT_ORDER,
+        max_step: period.hi(),
+        min_step: period.hi() * 1e-4,
+        ..FlowSettings::default()
+    };
+    let ctx = Ctx {
+        plan,
+        nets,
+        method,
+        flow,
+        params: plan.system.params.iter().map(|p| Interval::from_bounds(p.range.lo, p.range.hi)).collect(),
+        period,
+        settings,
+        order: DEFAULT_ORDER,
+        deadline,
+        progress: opts.progress,
+    };
+    let bounds: Vec<Interval> = plan.setup.initial.iter().map(|b| Interval::from_bounds(b.lo, b.hi)).collect();
+    let counts: Vec<usize> = match plan.settings.partition {
+        Partition::Auto => vec![1; bounds.len()],
+        Partition::Fixed { width } => {
+            let n = if width > 0.0 && width <= 1.0 { (1.0 / width).ceil() as usize } else { 1 };
+            bounds.iter().map(|b| if b.width_up() > 0.0 { n.max(1) } else { 1 }).collect()
+        }
+    };
+    let run = partition::run(&ctx, &bounds, &counts, partition::Limits { max_depth: MAX_DEPTH, max_cells: MAX_CELLS });
+    result.stats = run.stats;
+    result.tuning.rounds = run.rounds.clone();
+    result.flowpipe = run
+        .flowpipe
+        .iter()
+        .map(|((branch, step), b)| Entry {
+            branch: branch.clone(),
+            step: *step,
+            t: ctx.step_span(*step),
+            bounds: b.clone(),
+        })
+        .collect();
+    result.flowpipe.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));
+
+    if let Some(stuck) = run.stuck {
+        let f = &stuck.failure;
+        let stopped = match &f.why {
+            Why::TimeLimit => "the time limit was reached".to_string(),
+            Why::Unsupported(_) => "refinement cannot help".to_string(),
+            _ if stuck.cell.depth >= MAX_DEPTH => format!("the cell was bisected {MAX_DEPTH} times (minimum width)"),
+            _ if run.stats.cells + 2 > MAX_CELLS => format!("the budget of {MAX_CELLS} cell runs is spent"),
+            _ => "the cell cannot be split further (its failing state is a point)".to_string(),
+        };
+        // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
+        if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. })
+            && let Some(lp) = &lp
+        {
+            let origin: Vec<[f64; 2]> = stuck.cell.origin.iter().map(|b| [b.lo(), b.hi()]).collect();
+            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: 60, seed: 1 };
+            if let Some(c) = falsify_loop(lp, &origin, budget) {
+                result.verdict = Verdict::Unsafe;
+                result.reason = format!(
+                    "a simulated trajectory enters `{}` at t = {} s (found from the initial states of the cell \
+                     whose enclosure met it)",
+                    c.unsafe_set, c.at
+                );
+                result.counterexample = Some(c);
+                return result;
+            }
+        }
+        let branch = branch_names(plan, &f.branch);
+        result.reason =
+            format!("{} (step {}, branch [{}]); refinement stopped: {stopped}", f.why, f.step, branch.join(", "));
+        result.unknown = Some(Unknown {
+            step: f.step,
+            time: f.time,
+            branch: f.branch.clone(),
+            cell: stuck.cell.bounds.clone(),
+            why: f.why.clone(),
+            stopped,
+        });
+        return result;
+    }
+
+    result.verdict = Verdict::Safe;
+    let mut claims =
+        vec![format!("every branch avoids every unsafe set over {} control steps", plan.setup.horizon_steps)];
+    if !plan.setup.reach.is_empty() {
+        claims.push("every reach obligation holds".to_string());
+    }
+    result.reason = claims.join("; ");
+    result.windows = plan
+        .setup
+        .windows
+        .iter()
+        .zip(&run.bad)
+        .map(|(w, bad)| safe_windows(Interval::from_bounds(w.range.lo, w.range.hi), bad))
+        .collect();
+    result
+}
+
+/// Mode names of a branch.
+pub fn branch_names(plan: &ReachPlan, branch: &[usize]) -> Vec<String> {
+    let names: Vec<String> = match &plan.controller.control {
+        crate::check::model::Control::Hierarchical { modes, .. } => modes.iter().map(|m| m.name.clone()).collect(),
+        crate::check::model::Control::Single { .. } => Vec::new(),
+    };
+    branch.iter().map(|m| names.get(*m).cloned().unwrap_or_else(|| format!("mode {m}"))).collect()
+}
+
+/// The maximal intervals of `range` that no `bad` interval meets (closed: a window's ends
+/// may touch a bad interval).
+pub fn safe_windows(range: Interval, bad: &[Interval]) -> Vec<[f64; 2]> {
+    let mut bad: Vec<Interval> = bad.iter().filter_map(|b| b.intersect(range)).collect();
+    bad.sort_by(|a, b| a.lo().total_cmp(&b.lo()).then(a.hi().total_cmp(&b.hi())));
+    let mut out = Vec::new();
+    let mut from = range.lo();
+    for b in bad {
+        if b.lo() > from {
+            out.push([from, b.lo()]);
+        }
+        from = from.max(b.hi());
+    }
+    if from < range.hi() {
+        out.push([from, range.hi()]);
+    }
+    out
+}

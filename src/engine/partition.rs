@@ -1,0 +1,300 @@
+//! Partition and union (the paper's Algorithm 1) with automatic tuning.
+//!
+//! The set is kept per branch as boxes at a control step. A group (step, branch) is
+//! gridded into cells, every cell is advanced (in parallel) for the group's round length,
+//! failing cells are bisected along the state that contributes most and retried, and the
+//! boxes where tracks stop are unioned per (step, branch) and gridded again. Tuning: a
+//! round that needed no split coarsens the grid one level per state and doubles the round
+//! length; a round that split keeps the finest grid its successful cells used and halves
+//! it. Groups are processed in (step, branch) order and cells in grid order, so the result
+//! does not depend on the number of threads.
+
+use super::cell::{Cell, End, Failure, reach};
+use super::{Ctx, Stats};
+use crate::numeric::Interval;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::atomic::Ordering;
+
+/// Largest number of cells one re-gridding makes.
+const MAX_GRID: usize = 1024;
+
+/// How a group was run (for the report).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Round {
+    pub step: usize,
+    pub branch: Vec<usize>,
+    pub cells: usize,
+    pub splits: usize,
+    /// Cells whose round was cut short (re-gridded earlier) after failing late.
+    pub shortened: usize,
+    pub steps: usize,
+    pub levels: Vec<u32>,
+}
+
+/// A cell that could not be advanced at the smallest width, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stuck {
+    pub failure: Failure,
+    pub cell: Cell,
+}
+
+/// Everything the partition loop found.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Run {
+    /// Interval hull per (branch, step) of every state over the step.
+    pub flowpipe: BTreeMap<(Vec<usize>, usize), Vec<Interval>>,
+    /// Per window: ranges of its state where the avoided set may be met.
+    pub bad: Vec<Vec<Interval>>,
+    pub rounds: Vec<Round>,
+    pub stats: Stats,
+    pub stuck: Option<Stuck>,
+}
+
+struct Group {
+    boxes: Vec<(Vec<Interval>, Vec<Interval>)>,
+    levels: Vec<u32>,
+    steps: usize,
+}
+
+/// Limits of the refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Bisections of one gridded cell.
+    pub max_depth: u32,
+    /// Cell runs in total.
+    pub max_cells: usize,
+}
+
+/// Runs the partition loop from the initial box, first gridded `counts[i]` ways along
+/// each state (1 for automatic partitioning).
+pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits) -> Run {
+    let horizon = ctx.plan.setup.horizon_steps;
+    let d = initial.len();
+    let mut out = Run { bad: vec![Vec::new(); ctx.plan.setup.windows.len()], ..Run::default() };
+    let levels: Vec<u32> = counts.iter().map(|c| c.next_power_of_two().trailing_zeros()).collect();
+    let mut pending: BTreeMap<(usize, Vec<usize>), Group> = BTreeMap::new();
+    let first = grid(&[(initial.to_vec(), initial.to_vec())], counts);
+    pending.insert((0, Vec::new()), Group { boxes: first, levels, steps: horizon });
+    let mut first_round = true;
+    while let Some(((step, branch), group)) = pending.pop_first() {
+        if step >= horizon {
+            continue;
+        }
+        let boxes = if first_round {
+            group.boxes
+        } else {
+            let counts: Vec<usize> = group.levels.iter().map(|l| 1usize << (*l).min(20)).collect();
+            grid(&group.boxes, &capped(&counts, &group.boxes))
+        };
+        first_round = false;
+        let mut wave: Vec<Cell> = boxes
+            .into_iter()
+            .map(|(bounds, origin)| Cell {
+                step,
+                branch: branch.clone(),
+                origin: if step == 0 { bounds.clone() } else { origin },
+                bounds,
+                levels: group.levels.clone(),
+                depth: 0,
+                steps: group.steps.max(1),
+            })
+            .collect();
+        let mut round = Round {
+            step,
+            branch: branch.clone(),
+            cells: 0,
+            splits: 0,
+            shortened: 0,
+            steps: group.steps.max(1),
+            levels: group.levels.clone(),
+        };
+        let mut finest = vec![0u32; d];
+        let mut fed: Vec<(usize, Vec<usize>)> = Vec::new();
+        let mut shortest = round.steps;
+        while !wave.is_empty() {
+            let results: Vec<_> = wave.par_iter().map(|c| reach(ctx, c)).collect();
+            out.stats.cells += wave.len();
+            round.cells += wave.len();
+            if let Some(p) = ctx.progress {
+                p.cells.fetch_add(wave.len(), Ordering::Relaxed);
+                p.step.fetch_max(step, Ordering::Relaxed);
+            }
+            let mut next = Vec::new();
+            for (cell, result) in wave.into_iter().zip(results) {
+                match result {
+                    Ok(tracks) => {
+                        shortest = shortest.min(cell.steps);
+                        for (f, l) in finest.iter_mut().zip(&cell.levels) {
+                            *f = (*f).max(*l);
+                        }
+                        for t in tracks {
+                            for (k, b) in t.boxes {
+                                out.flowpipe
+                                    .entry((t.branch.clone(), k))
+                                    .and_modify(|h| h.iter_mut().zip(&b).for_each(|(a, x)| *a = a.hull(*x)))
+                                    .or_insert(b);
+                            }
+                            for (w, bad) in t.bad.into_iter().enumerate() {
+                                if let Some(slot) = out.bad.get_mut(w) {
+                                    slot.extend(bad);
+                                }
+                            }
+                            if let End::At { step: at, bounds } = t.end {
+                                let g = pending.entry((at, t.branch.clone())).or_insert_with(|| Group {
+                                    boxes: Vec::new(),
+                                    levels: vec![0; d],
+                                    steps: horizon,
+                                });
+                                g.boxes.push((bounds, cell.origin.clone()));
+                                fed.push((at, t.branch));
+                            }
+                        }
+                    }
+                    Err(failure) => {
+                        let progress = failure.step.saturating_sub(cell.step);
+                        let can_split = failure.why.splits()
+                            && cell.depth < limits.max_depth
+                            && out.stats.cells + next.len() + 2 <= limits.max_cells
+                            && cell.bounds.get(failure.dim).is_some_and(|b| b.width_up() > 0.0);
+                        if failure.why.splits() && progress >= 1 && cell.steps > 1 {
+                            // Over-approximation that grew over the steps: re-grid earlier.
+                            let mut c = cell;
+                            c.steps = (progress / 2).max(1);
+                            round.shortened += 1;
+                            next.push(c);
+                        } else if can_split {
+                            next.extend(bisect(&cell, failure.dim));
+                            out.stats.splits += 1;
+                            round.splits += 1;
+                        } else {
+                            out.stuck = Some(Stuck { failure, cell });
+                            out.rounds.push(round);
+                            return out;
+                        }
+                    }
+                }
+            }
+            wave = next;
+        }
+        // Tuning of the groups this round feeds: an easy round coarsens the grid one level
+        // per state and doubles the round length; a round that split keeps the finest grid
+        // its successful cells used; one that re-gridded early keeps the shortest length
+        // that succeeded.
+        let levels: Vec<u32> =
+            if round.splits > 0 { finest } else { round.levels.iter().map(|l| l.saturating_sub(1)).collect() };
+        let steps = if round.shortened > 0 {
+            shortest
+        } else if round.splits == 0 {
+            round.steps.saturating_mul(2)
+        } else {
+            round.steps
+        };
+        for key in fed {
+            if let Some(g) = pending.get_mut(&key) {
+                g.levels = levels.clone();
+                g.steps = steps.min(horizon);
+            }
+        }
+        out.rounds.push(round);
+    }
+    out
+}
+
+/// The two halves of `cell` along state `dim`.
+fn bisect(cell: &Cell, dim: usize) -> [Cell; 2] {
+    let b = cell.bounds[dim];
+    let mid = b.mid();
+    let halves = [Interval::from_bounds(b.lo(), mid), Interval::from_bounds(mid, b.hi())];
+    halves.map(|h| {
+        let mut c = cell.clone();
+        c.bounds[dim] = h;
+        if c.step == 0 && c.branch.is_empty() {
+            c.origin = c.bounds.clone();
+        }
+        c.levels[dim] += 1;
+        c.depth += 1;
+        c
+    })
+}
+
+/// Grid counts reduced (finest states first) until the grid has at most `MAX_GRID`
+/// cells; states where the boxes' hull is a point get one cell.
+fn capped(counts: &[usize], boxes: &[(Vec<Interval>, Vec<Interval>)]) -> Vec<usize> {
+    let hull = hull_of(boxes);
+    let mut c: Vec<usize> =
+        counts.iter().zip(&hull).map(|(n, h)| if h.width_up() > 0.0 { (*n).max(1) } else { 1 }).collect();
+    while c.iter().product::<usize>() > MAX_GRID {
+        let (i, _) = c.iter().enumerate().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0))).unwrap_or((0, &1));
+        c[i] = c[i].div_ceil(2);
+    }
+    c
+}
+
+fn hull_of(boxes: &[(Vec<Interval>, Vec<Interval>)]) -> Vec<Interval> {
+    let mut it = boxes.iter();
+    let Some((first, _)) = it.next() else { return Vec::new() };
+    it.fold(first.clone(), |h, (b, _)| h.iter().zip(b).map(|(x, y)| x.hull(*y)).collect())
+}
+
+/// Covers the union of `boxes` by a grid of `counts[i]` pieces per state over their hull:
+/// each grid cell that meets a box becomes the hull of its intersections with the boxes
+/// (so gaps between boxes stay gaps at the grid's resolution). Origins are joined the same
+/// way. Neighbouring grid cells share their edge, so every point of every box is covered.
+fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -> Vec<(Vec<Interval>, Vec<Interval>)> {
+    let hull = hull_of(boxes);
+    let d = hull.len();
+    if d == 0 {
+        return boxes.to_vec();
+    }
+    let edges: Vec<Vec<f64>> = (0..d)
+        .map(|i| {
+            let (lo, hi) = (hull[i].lo(), hull[i].hi());
+            let n = if hull[i].width_up() > 0.0 { counts.get(i).copied().unwrap_or(1).max(1) } else { 1 };
+            (0..=n)
+                .map(|j| {
+                    if j == 0 {
+                        lo
+                    } else if j == n {
+                        hi
+                    } else {
+                        (lo + (hi - lo) * (j as f64 / n as f64)).min(hi)
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let mut out = Vec::new();
+    let mut index = vec![0usize; d];
+    loop {
+        let g: Vec<Interval> =
+            (0..d).map(|i| Interval::from_bounds(edges[i][index[i]], edges[i][index[i] + 1])).collect();
+        let mut cell: Option<(Vec<Interval>, Vec<Interval>)> = None;
+        for (b, o) in boxes {
+            let meet: Option<Vec<Interval>> = b.iter().zip(&g).map(|(x, y)| x.intersect(*y)).collect();
+            if let Some(m) = meet {
+                cell = Some(match cell {
+                    None => (m, o.clone()),
+                    Some((c, co)) => (
+                        c.iter().zip(&m).map(|(a, x)| a.hull(*x)).collect(),
+                        co.iter().zip(o).map(|(a, x)| a.hull(*x)).collect(),
+                    ),
+                });
+            }
+        }
+        out.extend(cell);
+        // next grid index, last state fastest
+        let mut i = d;
+        loop {
+            if i == 0 {
+                return out;
+            }
+            i -= 1;
+            index[i] += 1;
+            if index[i] + 1 < edges[i].len() {
+                break;
+            }
+            index[i] = 0;
+        }
+    }
+}

@@ -1,0 +1,74 @@
+//! Linear sets against Taylor models: whether a modelled set may meet a set (outer
+//! reading of the coefficients, for unsafe and avoided sets) or lies surely inside it
+//! (inner reading, for goals and reach targets).
+
+use crate::check::model::LinearConstraint;
+use crate::numeric::{Interval, TaylorModel};
+use crate::plan::SetPlan;
+
+/// Domain reductions of the linear dominated bounder in set checks.
+const LDB_ITERATIONS: usize = 4;
+
+/// `sum_i c_i x_i - b` over the modelled set, with the coefficients' and bound's
+/// intervals: for every point and every admissible coefficient value, the value is in the
+/// returned range.
+fn constraint_range(c: &LinearConstraint, x: &[TaylorModel], tight: bool) -> Option<Interval> {
+    let like = x.first()?;
+    let mut g =
+        TaylorModel::constant(like.nvars(), like.order(), -Interval::from_bounds(c.bound.lo, c.bound.hi)).ok()?;
+    for (ci, xi) in c.coeffs.iter().zip(x) {
+        if ci.lo == 0.0 && ci.hi == 0.0 {
+            continue;
+        }
+        g = g.add(&xi.mul_interval(Interval::from_bounds(ci.lo, ci.hi))).ok()?;
+    }
+    Some(if tight { g.bound_ldb(LDB_ITERATIONS) } else { g.bound() })
+}
+
+/// Whether no point of the modelled set can satisfy `c` (for any admissible coefficients).
+fn surely_violated(c: &LinearConstraint, x: &[TaylorModel]) -> bool {
+    let test = |r: Interval| if c.strict { r.lo() >= 0.0 } else { r.lo() > 0.0 };
+    constraint_range(c, x, false).is_some_and(test) || constraint_range(c, x, true).is_some_and(test)
+}
+
+/// Whether every point of the modelled set satisfies `c` (for every admissible coefficient).
+fn surely_holds(c: &LinearConstraint, x: &[TaylorModel]) -> bool {
+    let test = |r: Interval| if c.strict { r.hi() < 0.0 } else { r.hi() <= 0.0 };
+    constraint_range(c, x, false).is_some_and(test) || constraint_range(c, x, true).is_some_and(test)
+}
+
+/// Whether the modelled set may meet `set` (false only when provably disjoint).
+pub fn may_meet(set: &SetPlan, x: &[TaylorModel]) -> bool {
+    !set.constraints.iter().any(|c| surely_violated(c, x))
+}
+
+/// Whether the modelled set lies inside `set` (true only when proved).
+pub fn surely_inside(set: &SetPlan, x: &[TaylorModel]) -> bool {
+    set.constraints.iter().all(|c| surely_holds(c, x))
+}
+
+/// Quick test on a box: whether it may meet `set`.
+pub fn box_may_meet(set: &SetPlan, b: &[Interval]) -> bool {
+    !set.constraints.iter().any(|c| {
+        let mut r = -Interval::from_bounds(c.bound.lo, c.bound.hi);
+        for (ci, bi) in c.coeffs.iter().zip(b) {
+            if ci.lo != 0.0 || ci.hi != 0.0 {
+                r = r + Interval::from_bounds(ci.lo, ci.hi) * *bi;
+            }
+        }
+        if c.strict { r.lo() >= 0.0 } else { r.lo() > 0.0 }
+    })
+}
+
+/// The segment models restricted to the `k`-th of `pieces` equal parts of its time
+/// variable `tau` (the last variable).
+pub fn time_piece(models: &[TaylorModel], k: usize, pieces: usize) -> Option<Vec<TaylorModel>> {
+    let tau = models.first()?.nvars().checked_sub(1)?;
+    let n = pieces as f64;
+    let lo = -1.0 + 2.0 * k as f64 / n;
+    let hi = if k + 1 == pieces { 1.0 } else { -1.0 + 2.0 * (k + 1) as f64 / n };
+    // Neighbours compute their shared end with the same expression, so the pieces cover
+    // [-1, 1] without gaps.
+    let piece = Interval::from_bounds(lo.max(-1.0), hi.min(1.0));
+    models.iter().map(|m| m.substitute(tau, piece).ok()).collect()
+}

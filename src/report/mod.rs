@@ -1,0 +1,242 @@
+//! The report of `hnnc verify`: the JSON document of `docs/report.md` (versioned, read by
+//! independent checkers) and the short text table printed on standard output.
+
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
+use crate::check::model::Expectation;
+use crate::engine::{BlockResult, Verdict, branch_names};
+use crate::plan::ReachPlan;
+use crate::sim::Counterexample;
+use serde::{Deserialize, Serialize};
+
+/// The version of the report schema.
+pub const REPORT_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub format: String,
+    pub version: u32,
+    pub spec: String,
+    pub results: Vec<BlockReport>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub cells: usize,
+    pub splits: usize,
+    pub steps: usize,
+    pub branches: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlowEntry {
+    pub branch: Vec<String>,
+    pub step: usize,
+    pub t: [f64; 2],
+    #[serde(rename = "box")]
+    pub bounds: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnknownReport {
+    pub step: usize,
+    pub t: [f64; 2],
+    pub branch: Vec<String>,
+    pub cell: Vec<[f64; 2]>,
+    pub why: String,
+    pub stopped: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoundReport {
+    pub step: usize,
+    pub branch: Vec<String>,
+    pub cells: usize,
+    pub splits: usize,
+    /// Cells re-gridded earlier than the round length after failing late.
+    pub shortened: usize,
+    /// Control steps the round's cells were advanced before re-gridding.
+    pub steps: usize,
+    /// Grid level per state (the round's cells are about `2^-level` of its set's extent).
+    pub levels: Vec<u32>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TuningReport {
+    pub method: String,
+    pub order: u32,
+    pub partition: String,
+    pub falsification_samples: u64,
+    pub rounds: Vec<RoundReport>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BlockReport {
+    pub planner: String,
+    pub scenario: String,
+    pub verdict: String,
+    /// The block's `expect` as written (`safe`, `window [80, 110]`, ...), or `null`.
+    pub expect: Option<String>,
+    /// Whether the result matches `expect` (`null` without one).
+    pub met: Option<bool>,
+    pub reason: String,
+    pub wall_s: f64,
+    pub stats: Stats,
+    pub states: Vec<String>,
+    pub modes: Vec<String>,
+    pub flowpipe: Vec<FlowEntry>,
+    pub counterexample: Option<Counterexample>,
+    /// Safe windows of the expectation's window (or the scenario's first), `[]` when none
+    /// is certified.
+    pub windows: Vec<[f64; 2]>,
+    /// The window `windows` belongs to, `null` when the scenario has none.
+    pub window: Option<String>,
+    pub unknown: Option<UnknownReport>,
+    pub tuning: TuningReport,
+}
+
+fn pair(i: crate::numeric::Interval) -> [f64; 2] {
+    [i.lo(), i.hi()]
+}
+
+/// The expectation as the source writes it.
+pub fn expect_text(plan: &ReachPlan, e: &Expectation) -> String {
+    let name = |w: usize| plan.setup.windows.get(w).map(|w| w.name.clone()).unwrap_or_default();
+    match e {
+        Expectation::Safe => "safe".into(),
+        Expectation::Unsafe => "unsafe".into(),
+        Expectation::Unknown => "unknown".into(),
+        Expectation::NoWindow { window } if plan.setup.windows.len() > 1 => format!("no window {}", name(*window)),
+        Expectation::NoWindow { .. } => "no window".into(),
+        Expectation::Window { window, lo, hi } if plan.setup.windows.len() > 1 => {
+            format!("window {} [{lo}, {hi}]", name(*window))
+        }
+        Expectation::Window { lo, hi, .. } => format!("window [{lo}, {hi}]"),
+    }
+}
+
+/// Whether the result matches the expectation: `window [a, b]` needs a certified window
+/// holding `[a, b]`; `no window` holds when no window is certified.
+pub fn met(e: &Expectation, r: &BlockResult) -> bool {
+    match e {
+        Expectation::Safe => r.verdict == Verdict::Safe,
+        Expectation::Unsafe => r.verdict == Verdict::Unsafe,
+        Expectation::Unknown => r.verdict == Verdict::Unknown,
+        Expectation::NoWindow { window } => r.windows.get(*window).is_none_or(|w| w.is_empty()),
+        Expectation::Window { window, lo, hi } => {
+            r.windows.get(*window).is_some_and(|ws| ws.iter().any(|w| w[0] <= *lo && *hi <= w[1]))
+        }
+    }
+}
+
+/// The report entry of one block.
+pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
+    let names = |b: &[usize]| branch_names(plan, b);
+    let window = match &plan.settings.expect {
+        Some(Expectation::Window { window, .. } | Expectation::NoWindow { window }) => *window,
+        _ => 0,
+    };
+    let mut branches: Vec<&Vec<usize>> = r.flowpipe.iter().map(|e| &e.branch).collect();
+    branches.sort();
+    branches.dedup();
+    let modes = match &plan.controller.control {
+        crate::check::model::Control::Hierarchical { modes, .. } => modes.iter().map(|m| m.name.clone()).collect(),
+        crate::check::model::Control::Single { .. } => Vec::new(),
+    };
+    BlockReport {
+        planner: plan.planner.clone(),
+        scenario: plan.scenario.clone(),
+        verdict: r.verdict.to_string(),
+        expect: plan.settings.expect.as_ref().map(|e| expect_text(plan, e)),
+        met: plan.settings.expect.as_ref().map(|e| met(e, r)),
+        reason: r.reason.clone(),
+        wall_s,
+        stats: Stats {
+            cells: r.stats.cells,
+            splits: r.stats.splits,
+            steps: plan.setup.horizon_steps,
+            branches: branches.len(),
+        },
+        states: plan.system.states.iter().map(|s| s.name.clone()).collect(),
+        modes,
+        flowpipe: r
+            .flowpipe
+            .iter()
+            .map(|e| FlowEntry {
+                branch: names(&e.branch),
+                step: e.step,
+                t: pair(e.t),
+                bounds: e.bounds.iter().map(|b| pair(*b)).collect(),
+            })
+            .collect(),
+        counterexample: r.counterexample.clone(),
+        windows: r.windows.get(window).cloned().unwrap_or_default(),
+        window: plan.setup.windows.get(window).map(|w| w.name.clone()),
+        unknown: r.unknown.as_ref().map(|u| UnknownReport {
+            step: u.step,
+            t: pair(u.time),
+            branch: names(&u.branch),
+            cell: u.cell.iter().map(|b| pair(*b)).collect(),
+            why: u.why.to_string(),
+            stopped: u.stopped.clone(),
+        }),
+        tuning: TuningReport {
+            method: r.tuning.method.clone(),
+            order: r.tuning.order,
+            partition: r.tuning.partition.clone(),
+            falsification_samples: r.tuning.falsification_samples,
+            rounds: r
+                .tuning
+                .rounds
+                .iter()
+                .map(|x| RoundReport {
+                    step: x.step,
+                    branch: names(&x.branch),
+                    cells: x.cells,
+                    splits: x.splits,
+                    shortened: x.shortened,
+                    steps: x.steps,
+                    levels: x.levels.clone(),
+                })
+                .collect(),
+        },
+    }
+}
+
+/// The text table: one row per block.
+pub fn table(blocks: &[BlockReport]) -> String {
+    let rows: Vec<[String; 7]> = blocks
+        .iter()
+        .map(|b| {
+            [
+                format!("{} on {}", b.planner, b.scenario),
+                b.verdict.to_uppercase(),
+                b.expect.clone().unwrap_or_else(|| "-".into()),
+                match b.met {
+                    Some(true) => "yes".into(),
+                    Some(false) => "NO".into(),
+                    None => "-".into(),
+                },
+                format!("{:.2} s", b.wall_s),
+                b.stats.cells.to_string(),
+                b.stats.splits.to_string(),
+            ]
+        })
+        .collect();
+    let head = ["block", "verdict", "expect", "met", "time", "cells", "splits"].map(String::from);
+    let mut width = head.clone().map(|h| h.len());
+    for r in &rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let line = |r: &[String; 7]| {
+        let cells: Vec<String> = r.iter().zip(width).map(|(c, w)| format!("{c:<w$}")).collect();
+        cells.join("  ").trim_end().to_string() + "\n"
+    };
+    let mut out = line(&head);
+    for r in &rows {
+        out += &line(r);
+    }
+    out
+}
