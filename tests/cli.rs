@@ -170,3 +170,116 @@ fn simulate_the_shipped_example() {
     assert!(text.contains("samples: 2000") && text.contains("violations: 0"), "{text}");
     assert_eq!(hnnc(&["simulate", "specs/examples/cart.hnn", "--only", "Nothing"], &[]).status.code(), Some(2));
 }
+
+#[test]
+fn verify_a_spec_with_errors_exits_2_without_a_report() {
+    let dir = temp_dir("verify-errors");
+    let spec = dir.join("bad.hnn");
+    std::fs::write(&spec, "system S {\n    state x: m\n    der x = y\n}\n").unwrap_or_default();
+    let report = dir.join("r.json");
+    let out = hnnc(&["verify", &spec.display().to_string(), "--report", &report.display().to_string()], &[]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("error[E0101]"), "{stderr}");
+    assert!(!report.exists(), "a report was written for a spec with errors");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn verify_rejects_bad_arguments() {
+    let cart = "specs/examples/cart.hnn";
+    let out = hnnc(&["verify", cart, "--only", "nosuchblock"], &[]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("nosuchblock") && stderr.contains("`Feedback on Approach`"), "{stderr}");
+    let out = hnnc(&["verify", cart, "--jobs", "0"], &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--jobs"), "{stderr}");
+    // `--time-limit -1` is refused by the argument parser (`-1` reads as a flag); the
+    // others reach the value check.
+    for (limit, checked) in [
+        (&["--time-limit", "0"][..], true),
+        (&["--time-limit", "-1"], false),
+        (&["--time-limit=-1"], true),
+        (&["--time-limit", "nan"], true),
+    ] {
+        let mut args = vec!["verify", cart];
+        args.extend_from_slice(limit);
+        let out = hnnc(&args, &[]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{limit:?}: {stderr}");
+        assert!(!checked || stderr.contains("--time-limit takes a positive number"), "{limit:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{limit:?}: {}", String::from_utf8_lossy(&out.stdout));
+    }
+}
+
+#[test]
+fn verify_the_shipped_example_writes_a_report() {
+    let dir = temp_dir("verify-report");
+    let report = dir.join("r.json");
+    let out = hnnc(&["verify", "specs/examples/cart.hnn", "--report", &report.display().to_string()], &[]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        stdout.lines().any(|l| l.starts_with("Feedback on Approach") && l.split_whitespace().any(|w| w == "SAFE")),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&report).unwrap_or_default();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(doc["format"], "hnnc-report", "{text}");
+    assert_eq!(doc["version"], 1);
+    let results = doc["results"].as_array().cloned().unwrap_or_default();
+    assert_eq!(results.len(), 1, "{text}");
+    let r = &results[0];
+    assert_eq!(r["verdict"], "safe");
+    assert_eq!(r["met"], true);
+    let states = r["states"].as_array().map(Vec::len).unwrap_or(0);
+    assert_eq!(states, 2, "cart has states x and v");
+    let pair = |v: &serde_json::Value| -> Option<(f64, f64)> {
+        let a = v.as_array()?;
+        if a.len() != 2 {
+            return None;
+        }
+        Some((a[0].as_f64()?, a[1].as_f64()?))
+    };
+    let flowpipe = r["flowpipe"].as_array().cloned().unwrap_or_default();
+    assert!(!flowpipe.is_empty(), "empty flowpipe");
+    for e in &flowpipe {
+        assert!(e["branch"].is_array(), "{e}");
+        assert!(e["step"].is_u64(), "{e}");
+        let t = pair(&e["t"]);
+        assert!(t.is_some_and(|(lo, hi)| lo <= hi), "{e}");
+        let b = e["box"].as_array().cloned().unwrap_or_default();
+        assert_eq!(b.len(), states, "{e}");
+        for iv in &b {
+            assert!(pair(iv).is_some_and(|(lo, hi)| lo <= hi), "{e}");
+        }
+    }
+    // The whole horizon (5 s) is covered.
+    let last_t = flowpipe.iter().filter_map(|e| pair(&e["t"])).map(|(_, hi)| hi).fold(f64::NEG_INFINITY, f64::max);
+    assert!(last_t >= 5.0 - 1e-9, "flowpipe ends at {last_t}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn verify_with_a_missing_network_file_exits_2() {
+    let dir = temp_dir("verify-missing-net");
+    let spec = dir.join("missing.hnn");
+    std::fs::write(
+        &spec,
+        "system Mover {\n    state x: m\n    input u: m/s in [-2, 2]\n    der x = u\n}\n\
+         network one = \"nets/no_such_network.json\"\n\
+         planner Slow for Mover {\n    every 1 s\n    u = one(x)\n}\n\
+         scenario Band for Mover {\n    initial { x in [0, 0.01] }\n    unsafe band { 3.1 <= x <= 3.2 }\n    horizon 3 s\n}\n\
+         verify Slow on Band { expect safe }\n",
+    )
+    .unwrap_or_default();
+    let report = dir.join("r.json");
+    let out = hnnc(&["verify", &spec.display().to_string(), "--report", &report.display().to_string()], &[]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("error[E0401]") && stderr.contains("no_such_network.json"), "{stderr}");
+    assert!(!report.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

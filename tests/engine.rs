@@ -688,8 +688,38 @@ fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
             checked += 1;
         }
     }
+    // Thousands more trajectories of the independent simulation, from initial states of a
+    // fixed pseudo-random sequence (corners included: the box's extremes matter most).
+    let d = m.initial.len();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for i in 0..EXTRA_TRAJECTORIES {
+        let init: Vec<f64> = (0..d)
+            .map(|j| {
+                let [lo, hi] = m.initial[j];
+                if i < 1 << d.min(10) { if (i >> j) & 1 == 0 { lo } else { hi } } else { lo + (hi - lo) * next() }
+            })
+            .collect();
+        let ours = simulate(m, &init, 0.0, None);
+        assert!(ours.first_unsafe.is_none(), "{file}: the independent simulation from {init:?} meets an unsafe set");
+        for (t, x) in &ours.points {
+            assert!(
+                fp.contains(*t, x),
+                "{file}: independent simulation from {init:?} at t = {t}, state {x:?} is in no flowpipe box of its time"
+            );
+            checked += 1;
+        }
+    }
     assert!(checked > 0, "{file}: no point checked");
 }
+
+/// Trajectories of the independent simulation checked per SAFE spec, beyond hnnc's.
+const EXTRA_TRAJECTORIES: usize = 2000;
 
 fn check_windows(spec: &Spec, result: &Value) {
     let file = spec.file;

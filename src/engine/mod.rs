@@ -13,6 +13,8 @@ pub mod cell;
 pub mod lower;
 pub mod partition;
 pub mod sets;
+#[cfg(test)]
+mod tests;
 
 use crate::check::model::{Method as PlanMethod, Partition};
 use crate::nn::Network;
@@ -232,8 +234,9 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         tuning,
     };
 
-    // Falsification first: a counterexample settles the block.
-    let lp = Loop::new(plan, nets).ok();
+    // Falsification first: a counterexample settles the block. It is searched for against
+    // sets shrunk by a margin, so that it is no rounding artefact of the simulation.
+    let lp = Loop::new(&with_margin(plan), nets).ok();
     let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|b| [b.lo, b.hi]).collect();
     if let Some(lp) = &lp
         && let Some(c) = falsify_loop(lp, &initial, Budget { samples, ..Budget::default() })
@@ -351,6 +354,30 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         .map(|(w, bad)| safe_windows(Interval::from_bounds(w.range.lo, w.range.hi), bad))
         .collect();
     result
+}
+
+/// How deep (relative to the constraint's scale) a counterexample must enter an unsafe
+/// set, or miss a reach target, for UNSAFE.
+pub const COUNTEREXAMPLE_MARGIN: f64 = 1e-6;
+
+/// The plan with every unsafe set shrunk and every reach target grown by
+/// [`COUNTEREXAMPLE_MARGIN`] (times the constraint's scale): a trajectory that violates
+/// this plan violates the original by that margin.
+fn with_margin(plan: &ReachPlan) -> ReachPlan {
+    let mut p = plan.clone();
+    let shift = |c: &mut crate::check::model::LinearConstraint, sign: f64| {
+        let norm = c.coeffs.iter().map(|b| b.lo.abs().max(b.hi.abs())).fold(0.0, f64::max);
+        let d = COUNTEREXAMPLE_MARGIN * norm.max(1.0) * c.bound.hi.abs().max(c.bound.lo.abs()).max(1.0);
+        c.bound.lo += sign * d;
+        c.bound.hi += sign * d;
+    };
+    for s in &mut p.setup.unsafe_sets {
+        s.constraints.iter_mut().for_each(|c| shift(c, -1.0));
+    }
+    for r in &mut p.setup.reach {
+        r.set.constraints.iter_mut().for_each(|c| shift(c, 1.0));
+    }
+    p
 }
 
 /// Mode names of a branch.

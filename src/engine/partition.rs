@@ -241,7 +241,7 @@ fn hull_of(boxes: &[(Vec<Interval>, Vec<Interval>)]) -> Vec<Interval> {
 /// each grid cell that meets a box becomes the hull of its intersections with the boxes
 /// (so gaps between boxes stay gaps at the grid's resolution). Origins are joined the same
 /// way. Neighbouring grid cells share their edge, so every point of every box is covered.
-fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -> Vec<(Vec<Interval>, Vec<Interval>)> {
+pub(crate) fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -> Vec<(Vec<Interval>, Vec<Interval>)> {
     let hull = hull_of(boxes);
     let d = hull.len();
     if d == 0 {
