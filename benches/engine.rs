@@ -3,9 +3,10 @@
 //! For `specs/examples/cart.hnn` and every `tests/engine/*.hnn` whose block expects a
 //! SAFE verdict (`expect safe` or a safe window), every verify block is verified with
 //! `partition auto` and with fixed initial cell widths 1, 0.5, 0.25 and 0.125 (normalised
-//! coordinates), 3 timed runs each after one warm-up; the table gives the verdict, cells, splits and the median
-//! wall time. Then cart and nonlinear run on 1 and on 2 threads (a rayon pool each), and
-//! the bench panics unless the verdict and cell counts agree. Prints markdown tables
+//! coordinates), 3 timed runs each after one warm-up; the table gives the verdict, cells,
+//! splits and the median wall time. Then cart and nonlinear (auto and fixed 0.125) run on
+//! 1 and on 2 threads (a rayon pool each, 5 alternating timed runs, median), and the bench
+//! panics unless the verdict and cell counts agree. Prints markdown tables
 //! (`docs/performance.md`, "Verification").
 
 use hnnc::check::model::{Expectation, Partition};
@@ -17,6 +18,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 const REPS: usize = 3;
+/// Timed runs per thread count in the thread comparison (alternating).
+const THREAD_REPS: usize = 5;
 const WIDTHS: [f64; 4] = [1.0, 0.5, 0.25, 0.125];
 
 fn root() -> PathBuf {
@@ -136,20 +139,35 @@ fn main() {
     }
 
     println!();
-    println!("| spec | partition | cells | 1 thread (ms) | 2 threads (ms) | speed-up |");
+    println!("| spec | partition | cells | 1 thread (ms) | 2 threads (ms) | speed-up (1 / 2 threads) |");
     println!("|---|---|---|---|---|---|");
     for (name, plans) in specs.iter().filter(|(n, _)| n == "cart" || n == "nonlinear") {
         for (plan, nets) in plans {
             for part in [Partition::Auto, Partition::Fixed { width: 0.125 }] {
                 let plan = with_partition(plan, part);
-                let mut res = Vec::new();
-                for threads in [1, 2] {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("rayon pool");
-                    res.push(pool.install(|| median_run(&plan, nets)));
+                let pools: Vec<rayon::ThreadPool> = [1, 2]
+                    .iter()
+                    .map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("rayon pool"))
+                    .collect();
+                // A warm-up run per pool, then the pools alternate so that drifting load
+                // on the shared machine affects both alike.
+                let reference: Vec<BlockResult> = pools.iter().map(|p| p.install(|| run(&plan, nets).0)).collect();
+                let mut times = vec![Vec::new(); pools.len()];
+                for _ in 0..THREAD_REPS {
+                    for (i, pool) in pools.iter().enumerate() {
+                        let (r, t) = pool.install(|| run(&plan, nets));
+                        assert_eq!((r.verdict, r.stats), (reference[i].verdict, reference[i].stats));
+                        times[i].push(t);
+                    }
                 }
-                let ((r1, t1), (r2, t2)) = (&res[0], &res[1]);
+                let (r1, r2) = (&reference[0], &reference[1]);
                 assert_eq!(r1.verdict, r2.verdict, "{name} {}: the verdict depends on the thread count", label(part));
                 assert_eq!(r1.stats, r2.stats, "{name} {}: the cell counts depend on the thread count", label(part));
+                let median = |v: &mut Vec<f64>| {
+                    v.sort_by(f64::total_cmp);
+                    v[v.len() / 2]
+                };
+                let (t1, t2) = (median(&mut times[0]), median(&mut times[1]));
                 println!(
                     "| {name} | {} | {} | {:.1} | {:.1} | {:.2} |",
                     label(part),

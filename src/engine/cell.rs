@@ -111,7 +111,8 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         l.track.end = if last == plan.setup.horizon_steps {
             End::Horizon
         } else {
-            End::At { step: last, bounds: l.x.iter().map(TaylorModel::bound).collect() }
+            // The linear dominated bounder: a tighter box to re-grid from.
+            End::At { step: last, bounds: l.x.iter().map(|m| m.bound_ldb(3)).collect() }
         };
         done.push(l.track);
     }
@@ -140,7 +141,20 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     let plan = ctx.plan;
     let with = |x: &[TaylorModel]| x.to_vec();
     check_reach(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
+    if k == 0 {
+        // The initial set itself (later step starts are the previous step's last segment).
+        if let Some(set) = plan.setup.unsafe_sets.iter().find(|s| may_meet(s, &l.x)) {
+            return Err((Why::UnsafeMet { set: set.name.clone(), time: ctx.step_time(0) }, with(&l.x)));
+        }
+    }
     let x = apply_updates(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
+    // Goals are tested at control steps, after the updates (as in `docs/simulation.md`):
+    // a track whose whole set is inside a goal is done.
+    if plan.setup.goals.iter().any(|g| surely_inside(g, &x)) {
+        let mut track = l.track.clone();
+        track.end = End::Goal;
+        return Ok(Step { going: Vec::new(), finished: vec![track] });
+    }
     let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
     let modes: Vec<Option<usize>> = match &plan.controller.trigger {
         Some(t) if triggers(t, k, plan) => {
@@ -163,12 +177,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         let mut track = l.track.clone();
         track.branch = branch.clone();
         let mut hull: Option<Vec<Interval>> = None;
-        let mut reached_goal = false;
         for seg in &fp.segments {
-            if plan.setup.goals.iter().any(|g| surely_inside(g, &seg.models)) {
-                reached_goal = true;
-                break;
-            }
             for set in &plan.setup.unsafe_sets {
                 if box_may_meet(set, &seg.hull) && refined_may_meet(set, &seg.models) {
                     let time = start + seg.t;
@@ -198,12 +207,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         if let Some(h) = hull {
             track.boxes.push((k, h));
         }
-        if reached_goal || plan.setup.goals.iter().any(|g| surely_inside(g, &fp.end)) {
-            track.end = End::Goal;
-            step.finished.push(track);
-        } else {
-            step.going.push(Live { x: fp.end, branch, track });
-        }
+        step.going.push(Live { x: fp.end, branch, track });
     }
     Ok(step)
 }
