@@ -56,6 +56,17 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Run every verify block of every .hnn under the paths (default `specs`) and compare
+    /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
+    Test {
+        paths: Vec<PathBuf>,
+        /// Worker threads per block (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Seconds per block before it stops with UNKNOWN (overrides `time limit`).
+        #[arg(long = "time-limit")]
+        time_limit: Option<f64>,
+    },
     /// Fit the target planner's networks of every train item to its expert; write them.
     Train { spec: PathBuf },
     /// Sample trajectories of every verify block and check them (exit 1 on a violation).
@@ -108,6 +119,9 @@ fn main() -> ExitCode {
         Command::Verify { spec, report, only, jobs, time_limit, quiet } => {
             let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet };
             driver::verify(&spec, &args)
+        }
+        Command::Test { paths, jobs, time_limit } => {
+            driver::test(&paths, &driver::VerifyArgs { jobs, time_limit_s: time_limit, ..Default::default() })
         }
         Command::Train { spec } => hnnc::train::train_command(&spec),
         Command::Lsp => driver::lsp(),

@@ -164,5 +164,7 @@ pub fn lsp() -> ExitCode {
     }
 }
 
+mod test;
 mod verify;
+pub use test::test;
 pub use verify::{VerifyArgs, verify};

@@ -5,7 +5,7 @@
 use super::{EXIT_SPEC_ERRORS, Format, print_diagnostics, run_check};
 use crate::engine::{self, Progress, Verdict};
 use crate::plan::ReachPlan;
-use crate::report::{self, Report};
+use crate::report::{self, BlockReport, Report};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -26,8 +26,8 @@ pub struct VerifyArgs {
     pub quiet: bool,
 }
 
-/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`), or an error
-/// message listing the blocks.
+/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`; all without it),
+/// or an error message listing the blocks.
 pub fn select<'a>(plans: &'a [ReachPlan], only: Option<&str>, spec: &Path) -> Result<Vec<&'a ReachPlan>, String> {
     let selected: Vec<&ReachPlan> = plans
         .iter()
@@ -35,7 +35,7 @@ pub fn select<'a>(plans: &'a [ReachPlan], only: Option<&str>, spec: &Path) -> Re
             only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
         })
         .collect();
-    if !selected.is_empty() {
+    if !selected.is_empty() || (only.is_none() && plans.is_empty()) {
         return Ok(selected);
     }
     let names: Vec<String> = plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
@@ -45,45 +45,42 @@ pub fn select<'a>(plans: &'a [ReachPlan], only: Option<&str>, spec: &Path) -> Re
     })
 }
 
-pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
-    let fail = |msg: String| {
-        eprintln!("error: {msg}");
-        ExitCode::from(EXIT_SPEC_ERRORS)
-    };
+/// Why a spec could not be run.
+pub(super) enum RunError {
+    /// The spec has errors (already printed).
+    Spec,
+    /// Anything else: bad arguments, unreadable networks, no block selected.
+    Message(String),
+}
+
+/// Checks `spec` and runs the blocks `args` selects, in source order.
+pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPlan, BlockReport)>, RunError> {
     if let Some(t) = args.time_limit_s
         && !(t.is_finite() && t > 0.0)
     {
-        return fail(format!("--time-limit takes a positive number of seconds, got {t}"));
+        return Err(RunError::Message(format!("--time-limit takes a positive number of seconds, got {t}")));
     }
     if args.jobs == Some(0) {
-        return fail("--jobs takes a positive number of threads".into());
+        return Err(RunError::Message("--jobs takes a positive number of threads".into()));
     }
     let checked = run_check(spec);
     if !checked.diagnostics.is_empty() {
         print_diagnostics(&checked, Format::Human, true);
     }
     if checked.has_errors() {
-        return ExitCode::from(EXIT_SPEC_ERRORS);
+        return Err(RunError::Spec);
     }
     let file = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
-    let selected = match select(&file.plans, args.only.as_deref(), spec) {
-        Ok(s) => s,
-        Err(e) => return fail(e),
-    };
+    let selected = select(&file.plans, args.only.as_deref(), spec).map_err(RunError::Message)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = args.jobs {
         builder = builder.num_threads(j);
     }
-    let pool = match builder.build() {
-        Ok(p) => p,
-        Err(e) => return fail(format!("cannot start {} worker threads: {e}", args.jobs.unwrap_or(0))),
-    };
+    let pool = builder.build().map_err(|e| RunError::Message(format!("cannot start the worker threads: {e}")))?;
     let mut blocks = Vec::new();
     for plan in selected {
-        let nets = match crate::sim::load_networks(plan) {
-            Ok(n) => n,
-            Err(e) => return fail(format!("`{} on {}`: {e}", plan.planner, plan.scenario)),
-        };
+        let nets = crate::sim::load_networks(plan)
+            .map_err(|e| RunError::Message(format!("`{} on {}`: {e}", plan.planner, plan.scenario)))?;
         let progress = Progress::default();
         let t0 = Instant::now();
         let done = AtomicBool::new(false);
@@ -96,7 +93,23 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
             done.store(true, Ordering::Relaxed);
             r
         });
-        blocks.push(report::block(plan, &result, t0.elapsed().as_secs_f64()));
+        blocks.push((plan.clone(), report::block(plan, &result, t0.elapsed().as_secs_f64())));
+    }
+    Ok(blocks)
+}
+
+pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_SPEC_ERRORS)
+    };
+    let blocks: Vec<BlockReport> = match run_blocks(spec, args) {
+        Ok(b) => b.into_iter().map(|(_, r)| r).collect(),
+        Err(RunError::Spec) => return ExitCode::from(EXIT_SPEC_ERRORS),
+        Err(RunError::Message(m)) => return fail(m),
+    };
+    if blocks.is_empty() {
+        return fail(format!("`{}` has no verify block", spec.display()));
     }
     print!("{}", report::table(&blocks));
     for b in &blocks {

@@ -1,0 +1,58 @@
+//! `hnnc test`: the shipped specs and the exact-answer specs meet their expectations, and
+//! a mismatch or a broken file fails the run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn hnnc_test(paths: &[&Path]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hnnc")).arg("test").args(paths).current_dir(root()).output().expect("run hnnc")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hnnc-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+#[test]
+fn every_shipped_spec_meets_its_expectation() {
+    let o = hnnc_test(&[Path::new("specs"), Path::new("tests/engine")]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}\n{}", String::from_utf8_lossy(&o.stderr));
+    let last = out.lines().last().unwrap_or("");
+    assert!(last.ends_with("passed, 0 failed"), "{out}");
+    let passed: usize = last.split(' ').next().and_then(|n| n.parse().ok()).unwrap_or(0);
+    assert!(passed >= 13, "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("ok ")).count(), passed, "{out}");
+}
+
+#[test]
+fn a_mismatch_or_a_broken_file_fails() {
+    let dir = temp_dir("mismatch");
+    let cart = std::fs::read_to_string(root().join("specs/examples/cart.hnn")).expect("cart");
+    let nets = root().join("specs/examples/nets/saturated_feedback.json");
+    let cart = cart.replace("\"nets/saturated_feedback.json\"", &format!("{:?}", nets.display().to_string()));
+    std::fs::write(dir.join("a_wrong.hnn"), cart.replace("expect safe", "expect unsafe")).expect("write");
+    std::fs::write(dir.join("b_broken.hnn"), "system S { state x; der x = y }\n").expect("write");
+    std::fs::write(dir.join("c_module.hnn"), "system M { state x; der x = 0 }\n").expect("write");
+    std::fs::write(dir.join("d_right.hnn"), &cart).expect("write");
+    let o = hnnc_test(&[&dir]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains("FAIL") && out.contains("a_wrong.hnn") && out.contains("expected unsafe"), "{out}");
+    assert!(out.lines().any(|l| l.starts_with("FAIL") && l.contains("b_broken.hnn")), "{out}");
+    assert!(!out.contains("c_module.hnn"), "a module without verify blocks is skipped: {out}");
+    assert!(out.lines().any(|l| l.starts_with("ok") && l.contains("d_right.hnn")), "{out}");
+    assert_eq!(out.lines().last(), Some("1 passed, 2 failed"), "{out}");
+    let missing = hnnc_test(&[&dir.join("nope")]);
+    assert_eq!(missing.status.code(), Some(2));
+}
