@@ -219,3 +219,27 @@ fn argmax_behavior_network_gets_one_output_per_mode() {
     assert!(brake[1] > brake[0], "{brake:?}");
     assert!(hnnc(&["check", "spec.hnn"], &dir).status.success());
 }
+
+/// `hnnc train` regenerates the committed case-study networks bit for bit (run from a copy
+/// of the spec with the same relative path, so the provenance in `meta` matches).
+#[test]
+fn the_case_study_networks_regenerate_bit_for_bit() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (spec, nets) in [
+        ("left_turn.hnn", &["single", "behavior", "stop", "yield", "proceed"][..]),
+        ("highway_merging.hnn", &["single", "behavior", "yield", "proceed"][..]),
+    ] {
+        let folder = if spec == "left_turn.hnn" { "left_turn" } else { "merge" };
+        let dir = temp_dir(&format!("regen-{folder}"));
+        std::fs::create_dir_all(dir.join("specs")).unwrap();
+        std::fs::copy(root.join("specs").join(spec), dir.join("specs").join(spec)).unwrap();
+        let out = hnnc(&["train", &format!("specs/{spec}")], &dir);
+        assert!(out.status.success(), "{spec}: {}", String::from_utf8_lossy(&out.stderr));
+        for n in nets {
+            let rel = format!("specs/nets/{folder}/{n}.json");
+            let fresh = std::fs::read(dir.join(&rel)).unwrap();
+            let committed = std::fs::read(root.join(&rel)).unwrap();
+            assert!(fresh == committed, "{rel}: `hnnc train` wrote different bytes than the committed file");
+        }
+    }
+}

@@ -143,8 +143,8 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     check_reach(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
     if k == 0 {
         // The initial set itself (later step starts are the previous step's last segment).
-        if let Some(set) = plan.setup.unsafe_sets.iter().find(|s| may_meet(s, &l.x)) {
-            return Err((Why::UnsafeMet { set: set.name.clone(), time: ctx.step_time(0) }, with(&l.x)));
+        if let Some(target) = ctx.targets.iter().find(|t| may_meet(&t.set, &l.x)) {
+            return Err((target.met(ctx.step_time(0)), with(&l.x)));
         }
     }
     let x = apply_updates(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
@@ -178,10 +178,9 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         track.branch = branch.clone();
         let mut hull: Option<Vec<Interval>> = None;
         for seg in &fp.segments {
-            for set in &plan.setup.unsafe_sets {
-                if box_may_meet(set, &seg.hull) && refined_may_meet(set, &seg.models) {
-                    let time = start + seg.t;
-                    return Err((Why::UnsafeMet { set: set.name.clone(), time }, seg.models.clone()));
+            for target in &ctx.targets {
+                if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
+                    return Err((target.met(start + seg.t), seg.models.clone()));
                 }
             }
             for (w, win) in plan.setup.windows.iter().enumerate() {

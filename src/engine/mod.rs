@@ -40,6 +40,8 @@ pub enum Why {
     UnsafeMet { set: String, time: Interval },
     /// The enclosure at the obligation's time is not provably inside its set.
     ReachNotProven { set: String },
+    /// The enclosure may meet the avoided set of the expected window inside its range.
+    WindowMet { window: String, lo: f64, hi: f64, time: Interval },
     /// The validated integrator gave up (remainder too wide or not verified).
     Flow(String),
     /// A network could not be over-approximated.
@@ -65,6 +67,13 @@ impl fmt::Display for Why {
             Why::UnsafeMet { set, time } => {
                 write!(f, "the enclosure may meet unsafe set `{set}` during t in [{}, {}] s", time.lo(), time.hi())
             }
+            Why::WindowMet { window, lo, hi, time } => write!(
+                f,
+                "the enclosure may meet the avoided set of window `{window}` with its state in [{lo}, {hi}] \
+                 during t in [{}, {}] s, so the expected window cannot be certified",
+                time.lo(),
+                time.hi()
+            ),
             Why::ReachNotProven { set } => write!(f, "the enclosure is not provably inside reach target `{set}`"),
             Why::Flow(e) => write!(f, "the flowpipe failed: {e}"),
             Why::Network(e) => write!(f, "a network could not be over-approximated: {e}"),
@@ -98,9 +107,54 @@ pub struct Options<'a> {
     pub progress: Option<&'a Progress>,
 }
 
+/// A set every enclosure must avoid: an unsafe set, or the avoided set of the expected
+/// window restricted to the window's range (so that refinement works towards it).
+pub struct Target {
+    pub set: crate::plan::SetPlan,
+    /// `Some((window name, lo, hi))` for an expected window.
+    pub window: Option<(String, f64, f64)>,
+}
+
+impl Target {
+    /// Why a cell fails when its enclosure may meet this target during `time`.
+    pub fn met(&self, time: Interval) -> Why {
+        match &self.window {
+            None => Why::UnsafeMet { set: self.set.name.clone(), time },
+            Some((w, lo, hi)) => Why::WindowMet { window: w.clone(), lo: *lo, hi: *hi, time },
+        }
+    }
+}
+
+/// The unsafe sets, and for `expect window [a, b]` the window's avoided set with
+/// `a <= state <= b` added.
+fn targets(plan: &ReachPlan) -> Vec<Target> {
+    use crate::check::model::{Bounds, Expectation, LinearConstraint};
+    let mut out: Vec<Target> =
+        plan.setup.unsafe_sets.iter().map(|s| Target { set: s.clone(), window: None }).collect();
+    if let Some(Expectation::Window { window, lo, hi }) = &plan.settings.expect
+        && let Some(w) = plan.setup.windows.get(*window)
+    {
+        let n = plan.system.states.len();
+        let unit = |sign: f64| {
+            let mut c = vec![Bounds::point(0.0); n];
+            if let Some(slot) = c.get_mut(w.state) {
+                *slot = Bounds::point(sign);
+            }
+            c
+        };
+        let mut set = w.avoid.clone();
+        // lo <= x: -x <= -lo; x <= hi
+        set.constraints.push(LinearConstraint { coeffs: unit(-1.0), bound: Bounds::point(-lo), strict: false });
+        set.constraints.push(LinearConstraint { coeffs: unit(1.0), bound: Bounds::point(*hi), strict: false });
+        out.push(Target { set, window: Some((w.name.clone(), *lo, *hi)) });
+    }
+    out
+}
+
 /// Everything a cell run needs, shared by all cells of a block.
 pub struct Ctx<'a> {
     pub plan: &'a ReachPlan,
+    pub targets: Vec<Target>,
     pub nets: &'a [Network],
     pub method: Method,
     pub flow: Vec<numeric::Expr>,
@@ -192,6 +246,8 @@ pub struct BlockResult {
 
 /// Bisections of one gridded cell before refinement stops.
 pub const MAX_DEPTH: u32 = 12;
+/// Bisections of a cell that failed late before its round is cut short instead.
+pub const LATE_SPLITS: u32 = 4;
 /// Cell runs per block before refinement stops.
 pub const MAX_CELLS: usize = 200_000;
 
@@ -266,6 +322,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     };
     let ctx = Ctx {
         plan,
+        targets: targets(plan),
         nets,
         method,
         flow,
@@ -284,7 +341,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             bounds.iter().map(|b| if b.width_up() > 0.0 { n.max(1) } else { 1 }).collect()
         }
     };
-    let run = partition::run(&ctx, &bounds, &counts, partition::Limits { max_depth: MAX_DEPTH, max_cells: MAX_CELLS });
+    let run = partition::run(&ctx, &bounds, &counts, partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS });
     result.stats = run.stats;
     result.tuning.rounds = run.rounds.clone();
     result.flowpipe = run

@@ -62,6 +62,10 @@ struct Group {
 pub struct Limits {
     /// Bisections of one gridded cell.
     pub max_depth: u32,
+    /// Bisections tried on a cell that failed late (after some steps) before its round
+    /// is cut short instead (re-gridding loses the models' dependencies, so splitting
+    /// comes first).
+    pub late_splits: u32,
     /// Cell runs in total.
     pub max_cells: usize,
 }
@@ -157,8 +161,10 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                             && cell.depth < limits.max_depth
                             && out.stats.cells + next.len() + 2 <= limits.max_cells
                             && cell.bounds.get(failure.dim).is_some_and(|b| b.width_up() > 0.0);
-                        if failure.why.splits() && progress >= 1 && cell.steps > 1 {
-                            // Over-approximation that grew over the steps: re-grid earlier.
+                        let late = failure.why.splits() && progress >= 1 && cell.steps > 1;
+                        if late && !(can_split && cell.depth < limits.late_splits) {
+                            // Over-approximation that grew over the steps and did not yield
+                            // to a few bisections: re-grid earlier.
                             let mut c = cell;
                             c.steps = (progress / 2).max(1);
                             round.shortened += 1;

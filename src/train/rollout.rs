@@ -236,7 +236,8 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
                     JobKind::Motion { uses } => {
                         let mut y = vec![0.0; job.outputs];
                         let mut mask = vec![false; job.outputs];
-                        for us in uses.iter().filter(|us| us.mode.as_deref() == mode_name) {
+                        // A single planner's network learns the expert's control in every mode.
+                        for us in uses.iter().filter(|us| us.mode.is_none() || us.mode.as_deref() == mode_name) {
                             y[us.output] = u[us.input] / us.scale;
                             mask[us.output] = true;
                         }
