@@ -55,6 +55,13 @@ enum Command {
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
+        /// Write one SVG figure per block, DIR/<planner>_on_<scenario>.svg.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+        /// The figure's axes, two state names or `t` (time), like `t,x` (default: t and
+        /// the first state).
+        #[arg(long, value_name = "X,Y", requires = "plot")]
+        axes: Option<String>,
     },
     /// Run every verify block of every .hnn under the paths (default `specs`) and compare
     /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
@@ -116,8 +123,8 @@ fn main() -> ExitCode {
         Command::Simulate { spec, samples, seed, only, out } => {
             hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
         }
-        Command::Verify { spec, report, only, jobs, time_limit, quiet } => {
-            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet };
+        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes } => {
+            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet, plot, axes };
             driver::verify(&spec, &args)
         }
         Command::Test { paths, jobs, time_limit } => {

@@ -24,7 +24,14 @@ pub struct VerifyArgs {
     pub jobs: Option<usize>,
     pub time_limit_s: Option<f64>,
     pub quiet: bool,
+    /// Write one SVG figure per block into this folder (`docs/report.md`, "Plots").
+    pub plot: Option<PathBuf>,
+    /// The figure's axes, `X,Y` (states or `t`); default time and the first state.
+    pub axes: Option<String>,
 }
+
+/// Trajectories sampled for each figure (seed 0, the first ones kept).
+pub const PLOT_SAMPLES: u64 = 100;
 
 /// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`; all without it),
 /// or an error message listing the blocks.
@@ -72,6 +79,12 @@ pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPla
     }
     let file = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
     let selected = select(&file.plans, args.only.as_deref(), spec).map_err(RunError::Message)?;
+    if args.plot.is_some() || args.axes.is_some() {
+        for plan in &selected {
+            report::plot::parse_axes(plan, args.axes.as_deref())
+                .map_err(|e| RunError::Message(format!("`{} on {}`: {e}", plan.planner, plan.scenario)))?;
+        }
+    }
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = args.jobs {
         builder = builder.num_threads(j);
@@ -103,11 +116,17 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
         eprintln!("error: {msg}");
         ExitCode::from(EXIT_SPEC_ERRORS)
     };
-    let blocks: Vec<BlockReport> = match run_blocks(spec, args) {
-        Ok(b) => b.into_iter().map(|(_, r)| r).collect(),
+    let run = match run_blocks(spec, args) {
+        Ok(b) => b,
         Err(RunError::Spec) => return ExitCode::from(EXIT_SPEC_ERRORS),
         Err(RunError::Message(m)) => return fail(m),
     };
+    if let Some(dir) = &args.plot
+        && let Err(m) = write_plots(&run, dir, args)
+    {
+        return fail(m);
+    }
+    let blocks: Vec<BlockReport> = run.into_iter().map(|(_, r)| r).collect();
     if blocks.is_empty() {
         return fail(format!("`{}` has no verify block", spec.display()));
     }
@@ -149,6 +168,33 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
         }
     }
     ExitCode::from(code)
+}
+
+/// The figure file of a block: `DIR/<planner>_on_<scenario>.svg`.
+pub fn plot_path(dir: &Path, plan: &ReachPlan) -> PathBuf {
+    dir.join(format!("{}_on_{}.svg", plan.planner, plan.scenario))
+}
+
+/// Samples [`PLOT_SAMPLES`] trajectories of every block (seed 0) and writes its figure.
+fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArgs) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = args.jobs {
+        builder = builder.num_threads(j);
+    }
+    let pool = builder.build().map_err(|e| format!("cannot start the worker threads: {e}"))?;
+    for (plan, block) in blocks {
+        let name = format!("`{} on {}`", plan.planner, plan.scenario);
+        let axes = report::plot::parse_axes(plan, args.axes.as_deref()).map_err(|e| format!("{name}: {e}"))?;
+        let nets = crate::sim::load_networks(plan).map_err(|e| format!("{name}: {e}"))?;
+        let lp = crate::sim::Loop::new(plan, &nets).map_err(|e| format!("{name}: cannot simulate: {}", e.0))?;
+        let keep = PLOT_SAMPLES as usize;
+        let stats = pool.install(|| crate::sim::sample_block(&lp, PLOT_SAMPLES, 0, keep));
+        let svg = report::plot::svg(plan, block, &stats.kept, axes).map_err(|e| format!("{name}: {e}"))?;
+        let path = plot_path(dir, plan);
+        std::fs::write(&path, svg).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+    }
+    Ok(())
 }
 
 /// A progress bar on standard error, shown once a block runs for more than a second.

@@ -3,6 +3,8 @@
 
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
+pub mod plot;
+
 use crate::check::model::Expectation;
 use crate::engine::{BlockResult, Verdict, branch_names};
 use crate::plan::ReachPlan;
