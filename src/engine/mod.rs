@@ -129,8 +129,7 @@ impl Target {
 /// `a <= state <= b` added.
 fn targets(plan: &ReachPlan) -> Vec<Target> {
     use crate::check::model::{Bounds, Expectation, LinearConstraint};
-    let mut out: Vec<Target> =
-        plan.setup.unsafe_sets.iter().map(|s| Target { set: s.clone(), window: None }).collect();
+    let mut out: Vec<Target> = plan.setup.unsafe_sets.iter().map(|s| Target { set: s.clone(), window: None }).collect();
     if let Some(Expectation::Window { window, lo, hi }) = &plan.settings.expect
         && let Some(w) = plan.setup.windows.get(*window)
     {
@@ -240,6 +239,9 @@ pub struct BlockResult {
     pub counterexample: Option<Counterexample>,
     /// Per window of the scenario: the maximal safe intervals (empty unless certified).
     pub windows: Vec<Vec<[f64; 2]>>,
+    /// Per window: where sampled trajectories meet the avoided set (evidence from plain
+    /// simulation, see [`sampled_window_hits`]; not a proof either way).
+    pub window_sampled: Vec<Vec<[f64; 2]>>,
     pub unknown: Option<Unknown>,
     pub tuning: Tuning,
 }
@@ -286,10 +288,16 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         flowpipe: Vec::new(),
         counterexample: None,
         windows: vec![Vec::new(); plan.setup.windows.len()],
+        window_sampled: vec![Vec::new(); plan.setup.windows.len()],
         unknown: None,
         tuning,
     };
 
+    if !plan.setup.windows.is_empty()
+        && let Ok(plain) = Loop::new(plan, nets)
+    {
+        result.window_sampled = sampled_window_hits(plan, &plain, WINDOW_SAMPLES);
+    }
     // Falsification first: a counterexample settles the block. It is searched for against
     // sets shrunk by a margin, so that it is no rounding artefact of the simulation.
     let lp = Loop::new(&with_margin(plan), nets).ok();
@@ -341,7 +349,12 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             bounds.iter().map(|b| if b.width_up() > 0.0 { n.max(1) } else { 1 }).collect()
         }
     };
-    let run = partition::run(&ctx, &bounds, &counts, partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS });
+    let run = partition::run(
+        &ctx,
+        &bounds,
+        &counts,
+        partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS },
+    );
     result.stats = run.stats;
     result.tuning.rounds = run.rounds.clone();
     result.flowpipe = run
@@ -402,7 +415,6 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     if !plan.setup.reach.is_empty() {
         claims.push("every reach obligation holds".to_string());
     }
-    result.reason = claims.join("; ");
     result.windows = plan
         .setup
         .windows
@@ -410,7 +422,65 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         .zip(&run.bad)
         .map(|(w, bad)| safe_windows(Interval::from_bounds(w.range.lo, w.range.hi), bad))
         .collect();
+    for ((w, found), hits) in plan.setup.windows.iter().zip(&result.windows).zip(&result.window_sampled) {
+        let state = &plan.system.states[w.state].name;
+        let list = |v: &[[f64; 2]]| v.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect::<Vec<_>>().join(", ");
+        claims.push(if found.is_empty() {
+            format!(
+                "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in [{}, {}]; \
+                 {WINDOW_SAMPLES} sampled trajectories meet it at {state} in {}",
+                w.name,
+                w.range.lo,
+                w.range.hi,
+                if hits.is_empty() { "no sampled point".to_string() } else { list(hits) }
+            )
+        } else {
+            format!("window `{}`: safe for {state} in {}", w.name, list(found))
+        });
+    }
+    result.reason = claims.join("; ");
     result
+}
+
+/// Trajectories sampled for the evidence of window queries.
+pub const WINDOW_SAMPLES: u64 = 200;
+
+/// Where plain simulation meets each window's avoided set: the window state's values at
+/// the states of `samples` trajectories that satisfy the avoided condition, at control
+/// steps and at 9 points linearly interpolated between them, merged into intervals when
+/// closer than 1/200 of the window's range. Evidence for the report, not a proof.
+pub fn sampled_window_hits(plan: &ReachPlan, lp: &Loop, samples: u64) -> Vec<Vec<[f64; 2]>> {
+    let stats = crate::sim::sample_block(lp, samples, 0, samples as usize);
+    plan.setup
+        .windows
+        .iter()
+        .map(|w| {
+            let set = crate::sim::Set::new(&w.avoid);
+            let mut values: Vec<f64> = Vec::new();
+            for s in &stats.kept {
+                for pair in s.record.states.windows(2) {
+                    for j in 0..10 {
+                        let f = j as f64 / 10.0;
+                        let x: Vec<f64> = pair[0].iter().zip(&pair[1]).map(|(a, b)| a + (b - a) * f).collect();
+                        let v = x[w.state];
+                        if set.outer_contains(&x) && w.range.lo <= v && v <= w.range.hi {
+                            values.push(v);
+                        }
+                    }
+                }
+            }
+            values.sort_by(f64::total_cmp);
+            let tol = (w.range.hi - w.range.lo) / 200.0;
+            let mut out: Vec<[f64; 2]> = Vec::new();
+            for v in values {
+                match out.last_mut() {
+                    Some(last) if v - last[1] <= tol => last[1] = v,
+                    _ => out.push([v, v]),
+                }
+            }
+            out
+        })
+        .collect()
 }
 
 /// How deep (relative to the constraint's scale) a counterexample must enter an unsafe

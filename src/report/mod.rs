@@ -93,6 +93,9 @@ pub struct BlockReport {
     pub windows: Vec<[f64; 2]>,
     /// The window `windows` belongs to, `null` when the scenario has none.
     pub window: Option<String>,
+    /// Where 200 sampled trajectories meet that window's avoided set (intervals of its
+    /// state; evidence from plain simulation, not a proof).
+    pub window_sampled: Vec<[f64; 2]>,
     pub unknown: Option<UnknownReport>,
     pub tuning: TuningReport,
 }
@@ -174,6 +177,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
         counterexample: r.counterexample.clone(),
         windows: r.windows.get(window).cloned().unwrap_or_default(),
         window: plan.setup.windows.get(window).map(|w| w.name.clone()),
+        window_sampled: r.window_sampled.get(window).cloned().unwrap_or_default(),
         unknown: r.unknown.as_ref().map(|u| UnknownReport {
             step: u.step,
             t: pair(u.time),

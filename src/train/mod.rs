@@ -272,11 +272,30 @@ fn fit_and_write(
     let epochs = t.epochs.unwrap_or_else(|| default_epochs(train.len()));
     let every = (epochs / 20).max(1);
     eprintln!("  {} ({}): {} rows, {} held out, {} epochs", net.name, job.role, train.len(), test.len(), epochs);
+    // A progress bar on a terminal (the loss lines go to standard error either way).
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(epochs);
+        if let Ok(style) = indicatif::ProgressStyle::with_template("    [{bar:30}] epoch {pos}/{len} {msg}") {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b
+    });
     mlp::fit(&mut mlp, &nd, train, Fit { epochs, batch: 64, lr: 3e-3 }, &mut rng, |e, loss| {
+        if let Some(b) = &bar {
+            b.set_position(e);
+            b.set_message(format!("loss {loss:.6}"));
+        }
         if e == 1 || e == epochs || e % every == 0 {
-            eprintln!("    epoch {e}/{epochs}: training loss {loss:.6}");
+            let line = format!("    epoch {e}/{epochs}: training loss {loss:.6}");
+            match &bar {
+                Some(b) => b.println(line),
+                None => eprintln!("{line}"),
+            }
         }
     });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     // Held-out error in the planner's units (after the output scale).
     let held_mse = mlp::mse(&mlp, &nd, test);
     let rmse_units = held_mse_units(&mlp, &nd, test, &oscale);
