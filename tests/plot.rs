@@ -202,3 +202,19 @@ fn degenerate_inputs_still_draw() {
     assert_eq!(plot::parse_axes(plan, Some("v,x")), Ok((Axis::State(1), Axis::State(0))));
     assert!(plot::parse_axes(plan, Some("t,w")).is_err_and(|e| e.contains("`x`, `v`")));
 }
+
+#[test]
+fn a_set_that_changes_with_updates_is_drawn_per_phase() {
+    // The left turn's shrinking window: tau_min is 13, 15, 17, 19, 20 from t = 6, 7, 8, 9,
+    // 10 (1 to 4 s after the start), so the collision set is drawn five times.
+    let (report, figs) = verify_plot("specs/left_turn.hnn", Some("p1,t"), 0, "left-turn");
+    check_figure(&report, &figs);
+    let text = std::fs::read_to_string(figs.join("Hierarchical_on_ShrinkingWindow.svg")).unwrap();
+    for from in ["0", "1", "2", "3", "4"] {
+        let label = format!("unsafe collision from {from}");
+        assert!(text.contains(&label), "{label} missing");
+    }
+    // The fixed window's set does not change: drawn once, whole (tau_min, tau_max known).
+    let fixed = std::fs::read_to_string(figs.join("Hierarchical_on_FixedWindow.svg")).unwrap();
+    assert!(fixed.contains("unsafe collision") && !fixed.contains("from 0") && !fixed.contains("projected"));
+}

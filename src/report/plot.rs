@@ -134,11 +134,13 @@ pub fn clip_rect(x: [f64; 2], y: [f64; 2], planes: &[HalfPlane]) -> Vec<(f64, f6
 /// The constraints of `set` that involve only the axes, as half-planes, and whether some
 /// constraint was dropped (it involves another state). Interval coefficients are read at
 /// their midpoints; the bound is its upper end for unsafe sets (`outer`), lower end else.
-fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool) -> (Vec<HalfPlane>, bool) {
+/// States whose value is known (`known[i]`) are substituted into the bound.
+fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool, known: &[Option<f64>]) -> (Vec<HalfPlane>, bool) {
     let mut planes = Vec::new();
     let mut dropped = false;
     for c in &set.constraints {
         let (mut a, mut b, mut other) = (0.0, 0.0, false);
+        let mut shift = 0.0;
         for (i, k) in c.coeffs.iter().enumerate() {
             if k.lo == 0.0 && k.hi == 0.0 {
                 continue;
@@ -148,11 +150,13 @@ fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool) -> (Vec<HalfPlane>,
                 a += mid;
             } else if ax.1 == Axis::State(i) {
                 b += mid;
+            } else if let Some(Some(v)) = known.get(i) {
+                shift += mid * v;
             } else {
                 other = true;
             }
         }
-        let bound = if outer { c.bound.hi } else { c.bound.lo };
+        let bound = if outer { c.bound.hi } else { c.bound.lo } - shift;
         if other || !(a.is_finite() && b.is_finite()) || bound.is_nan() {
             dropped = true;
         } else if a == 0.0 && b == 0.0 {
@@ -165,6 +169,44 @@ fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool) -> (Vec<HalfPlane>,
         }
     }
     (planes, dropped)
+}
+
+/// The phases of the scenario's piecewise-constant states: a state with `der = 0`, a point
+/// initial value and only constant updates has a known value between updates. Returns,
+/// per phase, its first control step and the known value of every state (`None` for the
+/// others); one phase when nothing changes.
+fn phases(plan: &ReachPlan) -> Vec<(usize, Vec<Option<f64>>)> {
+    use crate::check::model::Expr;
+    let n = plan.system.states.len();
+    let point = |e: &Expr| e.as_const().filter(|b| b.lo == b.hi).map(|b| b.lo);
+    let mut known: Vec<Option<f64>> = (0..n)
+        .map(|i| {
+            let still = plan.system.flow.get(i).and_then(point) == Some(0.0);
+            let init = plan.setup.initial.get(i).filter(|b| b.lo == b.hi).map(|b| b.lo);
+            let constant_updates =
+                plan.setup.updates.iter().flat_map(|u| &u.assign).all(|a| a.state != i || point(&a.value).is_some());
+            if still && constant_updates { init } else { None }
+        })
+        .collect();
+    let mut out = vec![(0, known.clone())];
+    let mut updates: Vec<&crate::plan::UpdatePlan> = plan.setup.updates.iter().collect();
+    updates.sort_by_key(|u| u.step);
+    for u in updates {
+        let mut changed = false;
+        for a in &u.assign {
+            if let (Some(slot @ Some(_)), Some(v)) = (known.get_mut(a.state), point(&a.value)) {
+                changed |= *slot != Some(v);
+                *slot = Some(v);
+            }
+        }
+        if changed {
+            match out.last_mut() {
+                Some(last) if last.0 == u.step => last.1 = known.clone(),
+                _ => out.push((u.step, known.clone())),
+            }
+        }
+    }
+    out
 }
 
 /// Extends `plot` (one axis) so that the set's extent `q` inside the search range `e` is
@@ -345,16 +387,44 @@ pub fn svg(
         label: String,
         poly: Vec<(f64, f64)>,
         planes: Vec<HalfPlane>,
+        /// An earlier phase of a set that changes with the scenario's updates.
+        dashed: bool,
     }
-    let shape = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane]| -> Option<Shape> {
-        let (mut planes, dropped) = half_planes(set, axes, outer);
+    let phases = phases(plan);
+    let first_known = phases.first().map(|p| p.1.clone()).unwrap_or_default();
+    let shape_with = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane], known: &[Option<f64>]| {
+        let (mut planes, dropped) = half_planes(set, axes, outer, known);
         if planes.is_empty() && extra.is_empty() {
             return None;
         }
         planes.extend_from_slice(extra);
         let poly = clip_rect(search.x, search.y, &planes);
         let label = format!("{what} {}{}", set.name, if dropped { " (projected)" } else { "" });
-        Some(Shape { label, poly, planes })
+        Some(Shape { label, poly, planes, dashed: false })
+    };
+    let shape = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane]| -> Option<Shape> {
+        shape_with(set, outer, what, extra, &first_known)
+    };
+    // An unsafe set drawn once per phase in which it differs: earlier phases dashed, the
+    // last one solid (as the paper draws its shrinking window).
+    let unsafe_phases = |set: &SetPlan| -> Vec<Shape> {
+        let mut shapes: Vec<Shape> = Vec::new();
+        for (k, (step, known)) in phases.iter().enumerate() {
+            let Some(mut sh) = shape_with(set, true, "unsafe", &[], known) else { continue };
+            if shapes.last().is_some_and(|prev| prev.planes == sh.planes) {
+                continue;
+            }
+            if phases.len() > 1 {
+                let from = *step as f64 * plan.controller.period.hi;
+                sh.label += &format!(" from {} s after the start", tick(from, size([0.0, from.max(1.0)])));
+            }
+            sh.dashed = k + 1 < phases.len();
+            shapes.push(sh);
+        }
+        if let Some(last) = shapes.last_mut() {
+            last.dashed = false;
+        }
+        shapes
     };
     let time_at = |t: f64| -> Vec<HalfPlane> {
         let mut v = Vec::new();
@@ -368,8 +438,7 @@ pub fn svg(
         }
         v
     };
-    let unsafe_shapes: Vec<Shape> =
-        plan.setup.unsafe_sets.iter().filter_map(|s| shape(s, true, "unsafe", &[])).collect();
+    let unsafe_shapes: Vec<Shape> = plan.setup.unsafe_sets.iter().flat_map(unsafe_phases).collect();
     let mut goal_shapes: Vec<Shape> = plan.setup.goals.iter().filter_map(|s| shape(s, false, "goal", &[])).collect();
     for r in &plan.setup.reach {
         let t = r.step as f64 * plan.controller.period.hi;
@@ -493,11 +562,17 @@ pub fn svg(
         let reds = unsafe_shapes.iter().map(|s| (s, 0.25, 2)).chain(avoid_shapes.iter().map(|s| (s, 0.1, 1)));
         for (s, alpha, width) in reds {
             let poly = clip_rect(plot.x, plot.y, &s.planes);
+            let alpha = if s.dashed { alpha * 0.3 } else { alpha };
             if poly.len() >= 3 {
                 chart.draw_series([Polygon::new(poly.clone(), UNSAFE.mix(alpha).filled())]).map_err(|e| err(&e))?;
                 let mut ring = poly.clone();
                 ring.push(poly[0]);
-                chart.draw_series([PathElement::new(ring, UNSAFE.stroke_width(width))]).map_err(|e| err(&e))?;
+                if s.dashed {
+                    let dashes = plotters::element::DashedPathElement::new(ring, 6, 4, UNSAFE.stroke_width(width));
+                    chart.draw_series([dashes]).map_err(|e| err(&e))?;
+                } else {
+                    chart.draw_series([PathElement::new(ring, UNSAFE.stroke_width(width))]).map_err(|e| err(&e))?;
+                }
                 legend.push((s.label.clone(), Key::Fill(UNSAFE.mix(alpha + 0.1))));
             } else {
                 legend.push((format!("{} (outside the plot)", s.label), Key::Fill(UNSAFE.mix(alpha + 0.1))));
