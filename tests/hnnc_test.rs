@@ -25,7 +25,11 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn every_shipped_spec_meets_its_expectation() {
-    let o = hnnc_test(&[Path::new("specs"), Path::new("tests/engine")]);
+    // The case studies and examples (the peer benchmarks under specs/benchmarks have their
+    // own runner, `cargo bench --bench peers`, with minute-long time limits).
+    let paths = ["specs/examples", "specs/left_turn.hnn", "specs/highway_merging.hnn", "tests/engine"];
+    let paths: Vec<&Path> = paths.iter().map(Path::new).collect();
+    let o = hnnc_test(&paths);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{out}\n{}", String::from_utf8_lossy(&o.stderr));
     let last = out.lines().last().unwrap_or("");
@@ -45,6 +49,9 @@ fn a_mismatch_or_a_broken_file_fails() {
     std::fs::write(dir.join("b_broken.hnn"), "system S { state x; der x = y }\n").expect("write");
     std::fs::write(dir.join("c_module.hnn"), "system M { state x; der x = 0 }\n").expect("write");
     std::fs::write(dir.join("d_right.hnn"), &cart).expect("write");
+    // Network files in a folder that does not exist (peer data not installed): skipped.
+    let elsewhere = cart.replace(&format!("{:?}", nets.display().to_string()), "\"../no-such-peers/net.json\"");
+    std::fs::write(dir.join("e_no_data.hnn"), elsewhere).expect("write");
     let o = hnnc_test(&[&dir]);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");
@@ -52,6 +59,10 @@ fn a_mismatch_or_a_broken_file_fails() {
     assert!(out.lines().any(|l| l.starts_with("FAIL") && l.contains("b_broken.hnn")), "{out}");
     assert!(!out.contains("c_module.hnn"), "a module without verify blocks is skipped: {out}");
     assert!(out.lines().any(|l| l.starts_with("ok") && l.contains("d_right.hnn")), "{out}");
+    assert!(
+        out.lines().any(|l| l.starts_with("skip") && l.contains("e_no_data.hnn") && l.contains("not present")),
+        "{out}"
+    );
     assert_eq!(out.lines().last(), Some("1 passed, 2 failed"), "{out}");
     let missing = hnnc_test(&[&dir.join("nope")]);
     assert_eq!(missing.status.code(), Some(2));

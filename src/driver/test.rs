@@ -34,6 +34,31 @@ fn collect(path: &Path, depth: usize, out: &mut Vec<PathBuf>) -> std::io::Result
     Ok(())
 }
 
+/// The folder of a missing network file when the spec's only errors are network files
+/// whose folder does not exist at all (peer data that is not installed, such as
+/// `../shared/peers` in a plain clone): such a spec is skipped, not failed. A missing
+/// file in an existing folder is an error as usual.
+fn absent_data(spec: &Path) -> Option<String> {
+    use crate::diag::Code;
+    let checked = super::run_check(spec);
+    let errors: Vec<_> = checked.diagnostics.iter().filter(|d| d.is_error()).collect();
+    if errors.is_empty() || errors.iter().any(|d| d.code != Code::NetworkFile) {
+        return None;
+    }
+    let missing: Vec<&std::path::Path> = checked
+        .model
+        .networks
+        .iter()
+        .map(|n| Path::new(&n.path))
+        .filter(|p| !p.exists())
+        .filter_map(|p| p.parent())
+        .collect();
+    if missing.is_empty() || missing.iter().any(|folder| folder.exists()) {
+        return None;
+    }
+    missing.first().map(|f| f.display().to_string())
+}
+
 pub fn test(paths: &[PathBuf], args: &VerifyArgs) -> ExitCode {
     let default = [PathBuf::from("specs")];
     let paths = if paths.is_empty() { &default[..] } else { paths };
@@ -52,6 +77,10 @@ pub fn test(paths: &[PathBuf], args: &VerifyArgs) -> ExitCode {
     let (mut passed, mut failed) = (0usize, 0usize);
     for file in &files {
         let name = file.display();
+        if let Some(folder) = absent_data(file) {
+            println!("skip {name}: its network files are in `{folder}`, which is not present");
+            continue;
+        }
         match run_blocks(file, &args) {
             Err(RunError::Spec) => {
                 println!("FAIL {name}: the spec has errors");
