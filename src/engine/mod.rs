@@ -246,6 +246,8 @@ pub struct BlockResult {
     pub tuning: Tuning,
 }
 
+/// Sub-steps of the integrator per control step before the cell counts as failed.
+pub const MAX_SEGMENTS: usize = 64;
 /// Bisections of one gridded cell before refinement stops.
 pub const MAX_DEPTH: u32 = 12;
 /// Bisections of a cell that failed late before its round is cut short instead.
@@ -325,7 +327,8 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     let settings = FlowSettings {
         order: DEFAULT_ORDER,
         max_step: period.hi(),
-        min_step: period.hi() * 1e-4,
+        min_step: period.hi() / 1024.0,
+        max_segments: MAX_SEGMENTS,
         ..FlowSettings::default()
     };
     let ctx = Ctx {

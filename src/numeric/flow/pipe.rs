@@ -171,6 +171,9 @@ pub fn flowpipe_until(
     let (mut t_lo, mut t_hi) = (0.0f64, 0.0f64); // encloses the exact elapsed time
     let mut delta = settings.max_step.min(h.hi());
     loop {
+        if segments.len() >= settings.max_segments {
+            return Err(FlowError::TooManySegments { at: t_lo, limit: settings.max_segments });
+        }
         // a non-final step must end strictly before h.lo(); otherwise step to (at least)
         // h.hi(), so the last segment holds every time in h
         let remaining_up = sub_up(h.hi(), t_lo);

@@ -27,6 +27,9 @@ pub struct FlowSettings {
     /// Domain reductions of the linear dominated bounder used for segment hulls
     /// (0: term-wise bound only, cheapest).
     pub hull_ldb_iterations: usize,
+    /// Most sub-steps one flowpipe may take before it gives up (a set that only verifies
+    /// at tiny steps is better split by the caller than integrated slowly).
+    pub max_segments: usize,
 }
 
 impl Default for FlowSettings {
@@ -41,6 +44,7 @@ impl Default for FlowSettings {
             max_remainder_width: 1e6,
             cutoff: 1e-18,
             hull_ldb_iterations: 3,
+            max_segments: usize::MAX,
         }
     }
 }
@@ -62,6 +66,13 @@ pub enum FlowError {
     /// Evaluating the right-hand side on Taylor models failed (e.g. `sqrt` of a range
     /// reaching zero, division by a range containing zero).
     Model(TmError),
+    /// More than `FlowSettings::max_segments` sub-steps were needed.
+    TooManySegments {
+        /// Relative time reached.
+        at: f64,
+        /// The limit.
+        limit: usize,
+    },
     /// No remainder could be verified even at the minimum step.
     NotVerified {
         /// Relative time at which integration stopped.
@@ -77,6 +88,9 @@ impl fmt::Display for FlowError {
             FlowError::Dimension { expected, got, what } => write!(f, "{what}: expected {expected}, got {got}"),
             FlowError::Settings(s) => write!(f, "bad flowpipe settings: {s}"),
             FlowError::Model(e) => write!(f, "right-hand side evaluation: {e}"),
+            FlowError::TooManySegments { at, limit } => {
+                write!(f, "more than {limit} sub-steps needed (stopped at t = {at})")
+            }
             FlowError::NotVerified { at, step } => {
                 write!(f, "remainder not verified at t = {at} with step {step}")
             }
