@@ -33,25 +33,6 @@ pub struct VerifyArgs {
 /// Trajectories sampled for each figure (seed 0, the first ones kept).
 pub const PLOT_SAMPLES: u64 = 100;
 
-/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`; all without it),
-/// or an error message listing the blocks.
-pub fn select<'a>(plans: &'a [ReachPlan], only: Option<&str>, spec: &Path) -> Result<Vec<&'a ReachPlan>, String> {
-    let selected: Vec<&ReachPlan> = plans
-        .iter()
-        .filter(|p| {
-            only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
-        })
-        .collect();
-    if !selected.is_empty() || (only.is_none() && plans.is_empty()) {
-        return Ok(selected);
-    }
-    let names: Vec<String> = plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
-    Err(match only {
-        Some(o) if !names.is_empty() => format!("no verify block matches `{o}`; the blocks are {}", names.join(", ")),
-        _ => format!("`{}` has no verify block", spec.display()),
-    })
-}
-
 /// Why a spec could not be run.
 pub(super) enum RunError {
     /// The spec has errors (already printed).
@@ -78,7 +59,7 @@ pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPla
         return Err(RunError::Spec);
     }
     let file = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
-    let selected = select(&file.plans, args.only.as_deref(), spec).map_err(RunError::Message)?;
+    let selected = crate::plan::select(&file.plans, args.only.as_deref(), spec).map_err(RunError::Message)?;
     if args.plot.is_some() || args.axes.is_some() {
         for plan in &selected {
             report::plot::parse_axes(plan, args.axes.as_deref())

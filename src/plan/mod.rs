@@ -277,3 +277,26 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
         },
     }
 }
+
+/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`; all without it),
+/// or an error message listing the blocks.
+pub fn select<'a>(
+    plans: &'a [ReachPlan],
+    only: Option<&str>,
+    spec: &std::path::Path,
+) -> Result<Vec<&'a ReachPlan>, String> {
+    let selected: Vec<&ReachPlan> = plans
+        .iter()
+        .filter(|p| {
+            only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
+        })
+        .collect();
+    if !selected.is_empty() || (only.is_none() && plans.is_empty()) {
+        return Ok(selected);
+    }
+    let names: Vec<String> = plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
+    Err(match only {
+        Some(o) if !names.is_empty() => format!("no verify block matches `{o}`; the blocks are {}", names.join(", ")),
+        _ => format!("`{}` has no verify block", spec.display()),
+    })
+}

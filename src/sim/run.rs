@@ -232,21 +232,17 @@ pub fn simulate_command(spec: &Path, samples: u64, seed: u64, only: Option<&str>
         return ExitCode::from(SPEC_ERRORS);
     }
     let plans = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
-    let selected: Vec<&ReachPlan> = plans
-        .plans
-        .iter()
-        .filter(|p| {
-            only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
-        })
-        .collect();
-    if selected.is_empty() {
-        let names: Vec<String> = plans.plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
-        match only {
-            Some(o) => eprintln!("error: no verify block matches `{o}`; the blocks are {}", names.join(", ")),
-            None => eprintln!("error: `{}` has no verify block", spec.display()),
+    let selected = match crate::plan::select(&plans.plans, only, spec) {
+        Ok(s) if !s.is_empty() => s,
+        Ok(_) => {
+            eprintln!("error: `{}` has no verify block", spec.display());
+            return ExitCode::from(SPEC_ERRORS);
         }
-        return ExitCode::from(SPEC_ERRORS);
-    }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(SPEC_ERRORS);
+        }
+    };
     let mut any = false;
     let mut blocks = Vec::new();
     for plan in selected {
