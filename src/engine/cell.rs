@@ -148,6 +148,12 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         }
     }
     let x = apply_updates(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
+    if plan.setup.updates.iter().any(|u| u.step == k)
+        && let Some(target) = ctx.targets.iter().find(|t| may_meet(&t.set, &x))
+    {
+        // The updated state, before a goal may end the track (as the simulation checks it).
+        return Err((target.met(ctx.step_time(k)), with(&x)));
+    }
     // Goals are tested at control steps, after the updates (as in `docs/simulation.md`):
     // a track whose whole set is inside a goal is done.
     if plan.setup.goals.iter().any(|g| surely_inside(g, &x)) {
