@@ -115,7 +115,7 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
     for b in &blocks {
         println!("{} on {}: {}", b.planner, b.scenario, b.reason);
         if let Some(c) = &b.counterexample {
-            println!("  counterexample: initial {:?}, enters `{}` at t = {} s", c.initial, c.unsafe_set, c.at);
+            println!("  counterexample: initial {:?}, violates `{}` at t = {} s", c.initial, c.unsafe_set, c.at);
         }
         if let Some(w) = &b.window {
             let list: Vec<String> = b.windows.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect();

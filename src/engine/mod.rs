@@ -309,8 +309,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     {
         result.verdict = Verdict::Unsafe;
         result.reason = format!(
-            "a simulated trajectory enters `{}` at t = {} s (found by sampling {} initial states)",
-            c.unsafe_set, c.at, samples
+            "a simulated trajectory {} at t = {} s (found by sampling {} initial states)",
+            violation_words(plan, &c.unsafe_set),
+            c.at,
+            samples
         );
         result.counterexample = Some(c);
         return result;
@@ -390,9 +392,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             if let Some(c) = falsify_loop(lp, &origin, budget) {
                 result.verdict = Verdict::Unsafe;
                 result.reason = format!(
-                    "a simulated trajectory enters `{}` at t = {} s (found from the initial states of the cell \
+                    "a simulated trajectory {} at t = {} s (found from the initial states of the cell \
                      whose enclosure met it)",
-                    c.unsafe_set, c.at
+                    violation_words(plan, &c.unsafe_set),
+                    c.at
                 );
                 result.counterexample = Some(c);
                 return result;
@@ -508,6 +511,16 @@ fn with_margin(plan: &ReachPlan) -> ReachPlan {
         r.set.constraints.iter_mut().for_each(|c| shift(c, 1.0));
     }
     p
+}
+
+/// What a counterexample does to the set it names: enters an unsafe set, or is outside a
+/// reach target at its time.
+fn violation_words(plan: &ReachPlan, set: &str) -> String {
+    if plan.setup.unsafe_sets.iter().any(|s| s.name == set) {
+        format!("enters unsafe set `{set}`")
+    } else {
+        format!("is outside reach target `{set}`")
+    }
 }
 
 /// Mode names of a branch.
