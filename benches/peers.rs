@@ -353,7 +353,10 @@ fn render(rows: &[Row], peers: &Peers, done: bool) -> String {
          assign inputs only; `at` updates are at fixed scenario times and cannot read networks).\n  \
          The continuous part fits exactly (`der h = -hdot; der hdot = acc; der tau = -1` with\n  \
          acc held for 1 s reproduces the discrete update), so a behavior layer that can read a\n  \
-         discrete mode state and a mode-local argmax would be enough.\n"
+         discrete mode state and a mode-local argmax would be enough.\n\n\
+         ## Where hnnc is behind POLAR\n\n\
+         Measured explanations are in `docs/performance.md`, section \"Peer benchmarks: where \
+         hnnc is behind\".\n"
     );
     s
 }
