@@ -163,6 +163,8 @@ pub struct Ctx<'a> {
     pub order: u32,
     pub deadline: Option<Instant>,
     pub progress: Option<&'a Progress>,
+    /// Searches a box of initial states for a counterexample (plain simulation).
+    pub falsifier: Option<&'a (dyn Fn(&[Interval]) -> Option<Counterexample> + Sync)>,
 }
 
 impl Ctx<'_> {
@@ -250,6 +252,8 @@ pub struct BlockResult {
 pub const MAX_SEGMENTS: usize = 64;
 /// Bisections of one gridded cell before refinement stops.
 pub const MAX_DEPTH: u32 = 12;
+/// Falsification samples per cell that keeps meeting an unsafe set.
+pub const CELL_SAMPLES: u64 = 256;
 /// Bisections of a cell that failed late before its round is cut short instead.
 pub const LATE_SPLITS: u32 = 4;
 /// Cell runs per block before refinement stops.
@@ -333,7 +337,13 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         max_segments: MAX_SEGMENTS,
         ..FlowSettings::default()
     };
+    let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
+        let cell: Vec<[f64; 2]> = origin.iter().map(|b| [b.lo(), b.hi()]).collect();
+        let budget = Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1 };
+        lp.as_ref().and_then(|lp| falsify_loop(lp, &cell, budget))
+    };
     let ctx = Ctx {
+        falsifier: Some(&falsify_cell),
         plan,
         targets: targets(plan),
         nets,
@@ -374,6 +384,17 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         .collect();
     result.flowpipe.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));
 
+    if let Some(c) = run.found {
+        result.verdict = Verdict::Unsafe;
+        result.reason = format!(
+            "a simulated trajectory {} at t = {} s (found from the initial states of a cell whose enclosure kept \
+             meeting it)",
+            violation_words(plan, &c.unsafe_set),
+            c.at
+        );
+        result.counterexample = Some(c);
+        return result;
+    }
     if let Some(stuck) = run.stuck {
         let f = &stuck.failure;
         let stopped = match &f.why {

@@ -10,11 +10,15 @@
 //! does not depend on the number of threads.
 
 use super::cell::{Cell, End, Failure, reach};
-use super::{Ctx, Stats};
+use super::{Ctx, Stats, Why};
 use crate::numeric::Interval;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::atomic::Ordering;
+
+/// Every how many bisections of a cell that meets an unsafe set falsification is tried
+/// from its initial states.
+const FALSIFY_EVERY: u32 = 4;
 
 /// Largest number of cells one re-gridding makes.
 const MAX_GRID: usize = 1024;
@@ -49,6 +53,8 @@ pub struct Run {
     pub rounds: Vec<Round>,
     pub stats: Stats,
     pub stuck: Option<Stuck>,
+    /// A counterexample found from the initial states of a cell that kept meeting a set.
+    pub found: Option<crate::sim::Counterexample>,
 }
 
 struct Group {
@@ -156,6 +162,17 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         }
                     }
                     Err(failure) => {
+                        // A cell that keeps meeting a set after a few bisections may be
+                        // genuinely unsafe: look for a trajectory from its initial states.
+                        if matches!(failure.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. })
+                            && cell.depth > 0
+                            && cell.depth.is_multiple_of(FALSIFY_EVERY)
+                            && let Some(c) = ctx.falsifier.and_then(|f| f(&cell.origin))
+                        {
+                            out.found = Some(c);
+                            out.rounds.push(round);
+                            return out;
+                        }
                         let progress = failure.step.saturating_sub(cell.step);
                         let can_split = failure.why.splits()
                             && cell.depth < limits.max_depth
