@@ -150,6 +150,9 @@ fn targets(plan: &ReachPlan) -> Vec<Target> {
     out
 }
 
+/// A search of a box of initial states for a counterexample.
+pub type Falsifier<'a> = dyn Fn(&[Interval]) -> Option<Counterexample> + Sync + 'a;
+
 /// Everything a cell run needs, shared by all cells of a block.
 pub struct Ctx<'a> {
     pub plan: &'a ReachPlan,
@@ -164,7 +167,7 @@ pub struct Ctx<'a> {
     pub deadline: Option<Instant>,
     pub progress: Option<&'a Progress>,
     /// Searches a box of initial states for a counterexample (plain simulation).
-    pub falsifier: Option<&'a (dyn Fn(&[Interval]) -> Option<Counterexample> + Sync)>,
+    pub falsifier: Option<&'a Falsifier<'a>>,
 }
 
 impl Ctx<'_> {
