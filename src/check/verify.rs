@@ -17,6 +17,10 @@ pub const DEFAULT_TRAIN_SAMPLES: u64 = 10_000;
 
 /// `duration / period` when it is a whole number of periods (exactly, for the decimals
 /// the source wrote: the interval of the ratio holds the exact ratio).
+/// The most control steps a horizon may have (the engine and the simulator keep per-step
+/// results; beyond this a hostile or mistyped horizon would exhaust memory).
+pub const MAX_HORIZON_STEPS: usize = 100_000;
+
 pub fn whole_steps(duration: Bounds, period: Bounds) -> Option<usize> {
     let ratio = bounds::bin(BinOp::Div, duration, period)?;
     let k = ((ratio.lo + ratio.hi) / 2.0).round();
@@ -164,6 +168,19 @@ impl Checker<'_> {
                 .at(file, v.span, format!("control period {} s", show(period)))
                 .also(s_origin.file, s_origin.span, format!("horizon {} s", show(horizon)))
                 .hint("make the horizon a multiple of the period (the engine analyses whole steps)"),
+            );
+        }
+        if let Some(k) = horizon_steps.filter(|k| *k > MAX_HORIZON_STEPS) {
+            self.push(
+                Diagnostic::error(
+                    Code::TooManySteps,
+                    format!(
+                        "the horizon of `{s_name}` is {k} control periods; at most {MAX_HORIZON_STEPS} are supported"
+                    ),
+                )
+                .at(file, v.span, format!("control period {} s", show(period)))
+                .also(s_origin.file, s_origin.span, format!("horizon {} s", show(horizon)))
+                .hint("shorten the horizon or lengthen the control period (`every`)"),
             );
         }
         let mut update_steps = Vec::new();

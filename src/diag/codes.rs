@@ -85,6 +85,7 @@ codes! {
     BadTime = "E0608", "time not positive or not on a control step";
     MissingHorizon = "E0609", "scenario has no horizon";
     BadSetShape = "E0610", "comparison cannot form a set";
+    TooManySteps = "E0611", "horizon has too many control steps";
     // Verify and train
     SystemMismatch = "E0701", "planner and scenario are for different systems";
     ExpectWindow = "E0702", "window expectation without a window";
