@@ -52,12 +52,14 @@ pub enum Why {
     Unsupported(String),
     /// The time limit was reached.
     TimeLimit,
+    /// A limit of the analysis was reached (cells, branches).
+    Budget(String),
 }
 
 impl Why {
     /// Whether a smaller cell may succeed.
     pub fn splits(&self) -> bool {
-        !matches!(self, Why::Unsupported(_) | Why::TimeLimit)
+        !matches!(self, Why::Unsupported(_) | Why::TimeLimit | Why::Budget(_))
     }
 }
 
@@ -80,6 +82,7 @@ impl fmt::Display for Why {
             Why::Expression(e) => write!(f, "an expression could not be modelled: {e}"),
             Why::Unsupported(e) => write!(f, "not supported by the engine: {e}"),
             Why::TimeLimit => write!(f, "the time limit was reached"),
+            Why::Budget(e) => write!(f, "a limit of the analysis was reached: {e}"),
         }
     }
 }
@@ -403,6 +406,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         let stopped = match &f.why {
             Why::TimeLimit => "the time limit was reached".to_string(),
             Why::Unsupported(_) => "refinement cannot help".to_string(),
+            Why::Budget(e) => e.clone(),
             _ if stuck.cell.depth >= MAX_DEPTH => format!("the cell was bisected {MAX_DEPTH} times (minimum width)"),
             _ if run.stats.cells + 2 > MAX_CELLS => format!("the budget of {MAX_CELLS} cell runs is spent"),
             _ => "the cell cannot be split further (its failing state is a point)".to_string(),

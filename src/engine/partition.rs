@@ -20,6 +20,10 @@ use std::sync::atomic::Ordering;
 /// from its initial states.
 const FALSIFY_EVERY: u32 = 4;
 
+/// Most (step, branch) groups waiting at once (branches multiply when triggers cannot
+/// decide the mode).
+const MAX_GROUPS: usize = 10_000;
+
 /// Largest number of cells one re-gridding makes.
 const MAX_GRID: usize = 1024;
 
@@ -90,6 +94,28 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
     while let Some(((step, branch), group)) = pending.pop_first() {
         if step >= horizon {
             continue;
+        }
+        if pending.len() + 1 > MAX_GROUPS {
+            // Branches multiply with every trigger that cannot decide the mode.
+            let bounds = group.boxes.first().map(|b| b.0.clone()).unwrap_or_default();
+            let failure = Failure {
+                step,
+                time: ctx.step_time(step),
+                branch: branch.clone(),
+                why: Why::Budget(format!("more than {MAX_GROUPS} (step, branch) groups are pending")),
+                dim: 0,
+            };
+            let cell = Cell {
+                step,
+                branch,
+                origin: bounds.clone(),
+                bounds,
+                levels: group.levels,
+                depth: 0,
+                steps: group.steps,
+            };
+            out.stuck = Some(Stuck { failure, cell });
+            return out;
         }
         let boxes = if first_round {
             group.boxes
