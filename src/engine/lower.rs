@@ -5,7 +5,7 @@
 use super::Why;
 use crate::check::model::{BinOp, Cmp, Cond, Expr, Func};
 use crate::nn::Network;
-use crate::nn::bounds::{Method, enclose};
+use crate::nn::bounds::{Method, enclose, relu_model};
 use crate::numeric::{self, Interval, TaylorModel, TmError, Univariate};
 use std::cell::RefCell;
 
@@ -161,25 +161,14 @@ fn bad_index(what: &str, i: usize) -> Why {
     Why::Expression(format!("{what} {i} is out of range (the plan is inconsistent)"))
 }
 
-/// A model of `relu(x)` for every function modelled by `x`: the identity or zero when the
-/// range has a sign, otherwise the chord relaxation `relu(x) in l x + [min, max]` of
-/// `relu(x) - l x` (attained at the range ends and 0).
+/// A model of `relu(x)` for every function modelled by `x` (the networks' relaxation,
+/// [`relu_model`], on the model's range).
 pub fn relu(x: &TaylorModel) -> Result<TaylorModel, Why> {
     let r = x.bound();
     if !r.is_bounded() {
         return Err(Why::Expression("an unbounded range inside abs/min/max/clamp".into()));
     }
-    let (lo, hi) = (r.lo(), r.hi());
-    if lo >= 0.0 {
-        return Ok(x.clone());
-    }
-    if hi <= 0.0 {
-        return TaylorModel::constant(x.nvars(), x.order(), Interval::ZERO).map_err(model);
-    }
-    let l = (hi / (hi - lo)).clamp(0.0, 1.0);
-    let li = Interval::point(l);
-    let rem = Interval::ZERO.hull(-li * Interval::point(lo)).hull((Interval::ONE - li) * Interval::point(hi));
-    Ok(x.mul_scalar(l).add_interval(rem))
+    relu_model(x, r).map_err(model)
 }
 
 fn min(a: &TaylorModel, b: &TaylorModel) -> Result<TaylorModel, Why> {

@@ -551,12 +551,17 @@ fn violation_words(plan: &ReachPlan, set: &str) -> String {
     }
 }
 
-/// Mode names of a branch.
-pub fn branch_names(plan: &ReachPlan, branch: &[usize]) -> Vec<String> {
-    let names: Vec<String> = match &plan.controller.control {
+/// The planner's mode names (none for a single planner).
+pub fn mode_names(plan: &ReachPlan) -> Vec<String> {
+    match &plan.controller.control {
         crate::check::model::Control::Hierarchical { modes, .. } => modes.iter().map(|m| m.name.clone()).collect(),
         crate::check::model::Control::Single { .. } => Vec::new(),
-    };
+    }
+}
+
+/// Mode names of a branch.
+pub fn branch_names(plan: &ReachPlan, branch: &[usize]) -> Vec<String> {
+    let names = mode_names(plan);
     branch.iter().map(|m| names.get(*m).cloned().unwrap_or_else(|| format!("mode {m}"))).collect()
 }
 

@@ -6,7 +6,7 @@
 pub mod plot;
 
 use crate::check::model::Expectation;
-use crate::engine::{BlockResult, Verdict, branch_names};
+use crate::engine::{BlockResult, Verdict, branch_names, mode_names};
 use crate::plan::ReachPlan;
 use crate::sim::Counterexample;
 use serde::{Deserialize, Serialize};
@@ -144,10 +144,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let mut branches: Vec<&Vec<usize>> = r.flowpipe.iter().map(|e| &e.branch).collect();
     branches.sort();
     branches.dedup();
-    let modes = match &plan.controller.control {
-        crate::check::model::Control::Hierarchical { modes, .. } => modes.iter().map(|m| m.name.clone()).collect(),
-        crate::check::model::Control::Single { .. } => Vec::new(),
-    };
+    let modes = mode_names(plan);
     BlockReport {
         planner: plan.planner.clone(),
         scenario: plan.scenario.clone(),

@@ -25,7 +25,7 @@ mod taylor;
 
 pub use bernstein::{BERNSTEIN_SAMPLE_BUDGET, bernstein_enclose};
 pub use interval::{interval_eval, interval_jacobian_u};
-pub use taylor::taylor_enclose;
+pub use taylor::{relu_model, taylor_enclose};
 
 use super::Network;
 use crate::numeric::{Interval, TaylorModel, TmError};

@@ -21,7 +21,7 @@ use super::interval::{activate, affine, derivative};
 use super::{BoundError, check_inputs};
 use crate::check::netfile::Activation;
 use crate::nn::Network;
-use crate::numeric::{Interval, TaylorModel, Univariate};
+use crate::numeric::{Interval, TaylorModel, TmError, Univariate};
 
 /// Pieces of the mean-value bound of `f(x) - l x` for the linear tanh/sigmoid model.
 const LINEAR_PIECES: usize = 16;
@@ -69,20 +69,30 @@ pub fn taylor_enclose(net: &Network, inputs: &[TaylorModel], order: u32) -> Resu
         .collect())
 }
 
+/// A model of `relu(x)` for every function `x` modelled by `t`, whose range is in `r`: the
+/// identity or zero when the range has a sign, otherwise the chord relaxation
+/// `relu(x) in l x + R`, `l = hi / (hi - lo)`, with `R` the hull of `relu(x) - l x` at the
+/// range ends and 0 (where its extremes are). Sound under rounding.
+pub fn relu_model(t: &TaylorModel, r: Interval) -> Result<TaylorModel, TmError> {
+    let (lo, hi) = (r.lo(), r.hi());
+    if lo >= 0.0 {
+        return Ok(t.clone());
+    }
+    if hi <= 0.0 {
+        return TaylorModel::constant(t.nvars(), t.order(), Interval::ZERO);
+    }
+    let l = (hi / (hi - lo)).clamp(0.0, 1.0);
+    let li = Interval::point(l);
+    let rem = Interval::ZERO.hull(-li * Interval::point(lo)).hull((Interval::ONE - li) * Interval::point(hi));
+    Ok(t.mul_scalar(l).add_interval(rem))
+}
+
 /// A model of `act(x)` for every function `x` modelled by `t`, whose range is in `r`.
 fn activation_model(act: Activation, t: &TaylorModel, r: Interval) -> Result<TaylorModel, BoundError> {
     let (nvars, order) = (t.nvars(), t.order());
     match act {
         Activation::Linear => Ok(t.clone()),
-        Activation::Relu if r.lo() >= 0.0 => Ok(t.clone()),
-        Activation::Relu if r.hi() <= 0.0 => Ok(TaylorModel::constant(nvars, order, Interval::ZERO)?),
-        Activation::Relu => {
-            let (lo, hi) = (r.lo(), r.hi());
-            let l = (hi / (hi - lo)).clamp(0.0, 1.0);
-            let li = Interval::point(l);
-            let rem = Interval::ZERO.hull(-li * Interval::point(lo)).hull((Interval::ONE - li) * Interval::point(hi));
-            Ok(t.mul_scalar(l).add_interval(rem))
-        }
+        Activation::Relu => Ok(relu_model(t, r)?),
         Activation::Tanh | Activation::Sigmoid => {
             let f = if act == Activation::Tanh { Univariate::Tanh } else { Univariate::Sigmoid };
             let constant = TaylorModel::constant(nvars, order, activate(act, r))?;
