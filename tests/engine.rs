@@ -200,7 +200,9 @@ impl Net {
 // The closed loops, written independently of hnnc
 // ---------------------------------------------------------------------------------------
 
-type Control = Box<dyn Fn(usize, &[f64], &mut usize) -> Vec<f64>>;
+/// The planner at step `k`: returns the inputs and may set discrete states in `x` (a
+/// planner's resets, computed from the state before them).
+type Control = Box<dyn Fn(usize, &mut [f64], &mut usize) -> Vec<f64>>;
 type Rhs = Box<dyn Fn(&[f64], &[f64]) -> Vec<f64>>;
 type Update = Box<dyn Fn(usize, &mut Vec<f64>)>;
 /// A set membership test with a tolerance `tol`: true when the state is within `tol` of
@@ -285,7 +287,15 @@ fn simulate(m: &Model, init: &[f64], tol: f64, stop: Option<f64>) -> Trajectory 
                 break;
             }
         }
-        let u = (m.control)(k, &x, &mut mode);
+        let before = x.clone();
+        let u = (m.control)(k, &mut x, &mut mode);
+        if before != x {
+            // A planner's reset: the step starts from the reset state (recorded as such).
+            tr.points.push((tk, x.clone()));
+            if let Some(last) = tr.at_steps.last_mut() {
+                *last = x.clone();
+            }
+        }
         let end = match stop {
             Some(s) if s < tk + h => s - tk,
             _ => h,
@@ -445,6 +455,42 @@ fn timed_update() -> Spec {
                 ("high", Box::new(|x, tol| x[0] >= 1.13 - tol)),
                 ("low", Box::new(|x, tol| x[0] <= -1.03 + tol)),
             ],
+        },
+        window: None,
+    }
+}
+
+/// `switched.hnn` / `switched_unsafe.hnn`: the discrete state `m` picks the network from
+/// the list, the network's argmax the mode, the mode sets `u` (with a conditional) and `m`.
+fn switched(file: &'static str, verdict: &'static str, exit: i32, bound: f64) -> Spec {
+    let first = Net::load("scores_first.json");
+    let second = Net::load("scores_second.json");
+    Spec {
+        file,
+        verdict,
+        exit,
+        model: Model {
+            states: vec!["x", "m"],
+            period: 0.5,
+            steps: 3,
+            initial: vec![[0.0, 0.5], [0.0, 0.0]],
+            control: Box::new(move |_, x, _| {
+                let net = if x[1] < 0.5 { &second } else { &first };
+                let scores = net.eval(&[x[0]]);
+                let flip = scores[1] > scores[0]; // argmax { hold, flip }
+                let u = if flip {
+                    1.0
+                } else if x[0] > 0.75 {
+                    -1.0
+                } else {
+                    0.5
+                };
+                x[1] = if flip { 1.0 } else { 0.0 };
+                vec![sat(u, -2.0, 2.0)]
+            }),
+            rhs: Box::new(|_, u| vec![u[0], 0.0]),
+            update: no_update(),
+            unsafe_sets: vec![("high", Box::new(move |x, tol| x[0] >= bound - tol))],
         },
         window: None,
     }
@@ -793,6 +839,21 @@ fn deterministic(file: &str) {
 // ---------------------------------------------------------------------------------------
 // One test per spec
 // ---------------------------------------------------------------------------------------
+
+#[test]
+fn switched_safe() {
+    run(switched("switched.hnn", "safe", 0, 1.55));
+}
+
+#[test]
+fn switched_unsafe() {
+    run(switched("switched_unsafe.hnn", "unsafe", 1, 1.45));
+}
+
+#[test]
+fn reports_do_not_depend_on_jobs_switched() {
+    deterministic("switched.hnn");
+}
 
 #[test]
 fn constant_safe() {

@@ -27,7 +27,13 @@ fn temp_dir(name: &str) -> PathBuf {
 fn every_shipped_spec_meets_its_expectation() {
     // The case studies and examples (the peer benchmarks under specs/benchmarks have their
     // own runner, `cargo bench --bench peers`, with minute-long time limits).
-    let paths = ["specs/examples", "specs/left_turn.hnn", "specs/highway_merging.hnn", "tests/engine"];
+    let paths = [
+        "specs/examples",
+        "specs/left_turn.hnn",
+        "specs/highway_merging.hnn",
+        "specs/benchmarks/vertical_cas.hnn",
+        "tests/engine",
+    ];
     let paths: Vec<&Path> = paths.iter().map(Path::new).collect();
     let o = hnnc_test(&paths);
     let out = stdout(&o);

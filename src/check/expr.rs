@@ -2,7 +2,7 @@
 
 use super::Checker;
 use super::bounds;
-use super::model::{BinOp, Bounds, Expr, Func};
+use super::model::{BinOp, Bounds, Expr, Func, IfArm};
 use super::names::{ConstState, Global};
 use super::units::{Dim, Unit};
 use crate::diag::{Code, Diagnostic, FileId, Span, did_you_mean};
@@ -25,6 +25,9 @@ pub(super) struct Scope {
     pub what: &'static str,
     /// Code for names that are not allowed here.
     pub not_allowed: Code,
+    /// `if ... then ... else ...` is allowed (planners; a plant's dynamics must stay smooth
+    /// for the validated integrator).
+    pub conditionals: bool,
 }
 
 impl Scope {
@@ -42,6 +45,7 @@ impl Scope {
             param_ranges: false,
             what,
             not_allowed,
+            conditionals: false,
         }
     }
 
@@ -57,6 +61,7 @@ impl Scope {
             param_ranges: false,
             what,
             not_allowed: Code::NonConstant,
+            conditionals: false,
         }
     }
 }
@@ -206,6 +211,7 @@ impl Checker<'_> {
                 self.folded(Expr::Bin { kind, lhs: Box::new(a_ir), rhs: Box::new(b_ir) }, dim, e.span, file)
             }
             ExprKind::Call(f, args) => self.lower_call(e, f, args, scope, None),
+            ExprKind::If(arms, otherwise) => self.lower_if(e.span, arms, otherwise, scope),
             ExprKind::Index(target, index) => {
                 let idx = self.const_expr(file, index, "an output index");
                 match &target.kind {
@@ -228,6 +234,54 @@ impl Checker<'_> {
                 }
             }
         }
+    }
+
+    /// A conditional expression: every condition checked, every branch lowered, the
+    /// branches' units agreeing.
+    fn lower_if(
+        &mut self,
+        span: Span,
+        arms: &[(ast::Condition, ast::Expr)],
+        otherwise: &ast::Expr,
+        scope: &Scope,
+    ) -> Option<(Expr, Dim)> {
+        if !scope.conditionals {
+            self.push(
+                Diagnostic::error(Code::ConditionalNotAllowed, format!("a conditional expression in {}", scope.what))
+                    .at(scope.file, span, "`if` is allowed in planners only")
+                    .note("the validated integrator needs smooth dynamics; a planner's output is held for a period")
+                    .hint("compute the value in the planner and pass it to the plant as an input"),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let lowered = self.lower(otherwise, scope);
+        let mut ok = lowered.is_some();
+        let (last, mut dim) = lowered.unwrap_or((Expr::constant(Bounds::point(0.0)), Dim::Free));
+        let mut dim_span = otherwise.span;
+        for (c, v) in arms {
+            let cond = self.condition(c, scope);
+            let value = self.lower(v, scope);
+            let (Some(cond), Some((value, d))) = (cond, value) else {
+                ok = false;
+                continue;
+            };
+            match dim.join(d) {
+                Ok(j) => dim = j,
+                Err((a, b)) => {
+                    self.push(
+                        Diagnostic::error(Code::UnitMismatch, format!("the branches have units `{b}` and `{a}`"))
+                            .at(scope.file, v.span, format!("this has unit `{b}`"))
+                            .also(scope.file, dim_span, format!("this has unit `{a}`"))
+                            .hint("every branch of a conditional needs the same unit"),
+                    );
+                    ok = false;
+                }
+            }
+            dim_span = v.span;
+            out.push(IfArm { cond, value });
+        }
+        ok.then(|| (Expr::If { arms: out, otherwise: Box::new(last) }, dim))
     }
 
     fn output_index(&mut self, file: FileId, span: Span, b: (Bounds, Dim)) -> Option<usize> {

@@ -134,6 +134,18 @@ pub enum Expr {
         args: Vec<Expr>,
         output: usize,
     },
+    /// The value of the first arm whose condition holds, else `otherwise` (planners only).
+    If {
+        arms: Vec<IfArm>,
+        otherwise: Box<Expr>,
+    },
+}
+
+/// One `if` / `elseif` arm of a conditional expression.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IfArm {
+    pub cond: Cond,
+    pub value: Expr,
 }
 
 impl Expr {
@@ -163,6 +175,13 @@ impl Expr {
             }
             Expr::Pow { base, .. } => base.visit_nets(f),
             Expr::Call { args, .. } => args.iter_mut().for_each(|a| a.visit_nets(f)),
+            Expr::If { arms, otherwise } => {
+                for a in arms {
+                    a.cond.visit_nets(f);
+                    a.value.visit_nets(f);
+                }
+                otherwise.visit_nets(f);
+            }
             Expr::Const { .. } | Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } => {}
         }
     }
@@ -298,10 +317,20 @@ pub struct Assignment {
     pub value: Expr,
 }
 
+/// `state = value` in a planner: a discrete state (`der state = 0`) set at the control
+/// step, from the values before the step (every right-hand side reads the old state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reset {
+    pub state: usize,
+    pub value: Expr,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModeDef {
     pub name: String,
     pub assign: Vec<Assignment>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reset: Vec<Reset>,
 }
 
 /// How the behavior layer picks a mode.
@@ -326,26 +355,61 @@ pub struct RuleDef {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum BehaviorSource {
-    Network { net: usize, args: Vec<Expr> },
-    Rule { features: Vec<Expr> },
+    Network {
+        net: usize,
+        args: Vec<Expr>,
+    },
+    /// `[n0, n1, ...][index](args)`: network `nets[k]` for the value of `index` rounded to
+    /// the nearest whole number `k` (halves up), clamped to the list.
+    Switch {
+        nets: Vec<usize>,
+        index: Expr,
+        args: Vec<Expr>,
+    },
+    Rule {
+        features: Vec<Expr>,
+    },
+}
+
+/// The position in a list of `nets` networks that an index value picks: the nearest whole
+/// number (halves up), clamped to the list (NaN picks the first).
+pub fn switch_pick(v: f64, nets: usize) -> usize {
+    let k = (v + 0.5).floor();
+    if k.is_nan() || k < 0.0 { 0 } else { (k as usize).min(nets.saturating_sub(1)) }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Control {
-    Single { assign: Vec<Assignment> },
-    Hierarchical { behavior: BehaviorSource, selection: Selection, modes: Vec<ModeDef> },
+    Single {
+        assign: Vec<Assignment>,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        reset: Vec<Reset>,
+    },
+    Hierarchical {
+        behavior: BehaviorSource,
+        selection: Selection,
+        modes: Vec<ModeDef>,
+    },
 }
 
 impl Control {
     /// Calls `f` on the index of every network the control law calls (behavior included).
     pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
         match self {
-            Control::Single { assign } => assign.iter_mut().for_each(|a| a.value.visit_nets(f)),
+            Control::Single { assign, reset } => {
+                assign.iter_mut().for_each(|a| a.value.visit_nets(f));
+                reset.iter_mut().for_each(|r| r.value.visit_nets(f));
+            }
             Control::Hierarchical { behavior, selection, modes } => {
                 match behavior {
                     BehaviorSource::Network { net, args } => {
                         f(net);
+                        args.iter_mut().for_each(|a| a.visit_nets(f));
+                    }
+                    BehaviorSource::Switch { nets, index, args } => {
+                        nets.iter_mut().for_each(&mut *f);
+                        index.visit_nets(f);
                         args.iter_mut().for_each(|a| a.visit_nets(f));
                     }
                     BehaviorSource::Rule { features } => features.iter_mut().for_each(|a| a.visit_nets(f)),
@@ -353,7 +417,10 @@ impl Control {
                 if let Selection::Rules { rules } = selection {
                     rules.iter_mut().filter_map(|r| r.condition.as_mut()).for_each(|c| c.visit_nets(f));
                 }
-                modes.iter_mut().flat_map(|m| m.assign.iter_mut()).for_each(|a| a.value.visit_nets(f));
+                for m in modes.iter_mut() {
+                    m.assign.iter_mut().for_each(|a| a.value.visit_nets(f));
+                    m.reset.iter_mut().for_each(|r| r.value.visit_nets(f));
+                }
             }
         }
     }

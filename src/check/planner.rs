@@ -3,7 +3,8 @@
 
 use super::expr::Scope;
 use super::model::{
-    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, ModeDef, Planner, RuleDef, Selection, TriggerSyntax,
+    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, Expr, ModeDef, Planner, Reset, RuleDef, Selection,
+    TriggerSyntax,
 };
 use super::names::Global;
 use super::units::Dim;
@@ -20,7 +21,7 @@ impl Checker<'_> {
             system: usize::MAX,
             period: Bounds::point(0.0),
             trigger: None,
-            control: Control::Single { assign: Vec::new() },
+            control: Control::Single { assign: Vec::new(), reset: Vec::new() },
             origin: at.origin(at.item.name.span),
             ok: false,
         });
@@ -78,7 +79,8 @@ impl Checker<'_> {
             );
         }
         let system = system?;
-        let scope = Scope { networks: true, ..Scope::system(file, system, "the planner", Code::WrongKind) };
+        let scope =
+            Scope { networks: true, conditionals: true, ..Scope::system(file, system, "the planner", Code::WrongKind) };
         let control = match behavior {
             None => {
                 if !modes.is_empty() {
@@ -106,12 +108,12 @@ impl Checker<'_> {
                         .at(file, t.span, "nothing to trigger"),
                     );
                 }
-                let assign = if meant_hierarchical {
-                    Vec::new()
+                let (assign, reset) = if meant_hierarchical {
+                    (Vec::new(), Vec::new())
                 } else {
                     self.assignments(file, system, &assigns, &scope, p.name.span, &format!("planner `{}`", p.name.text))
                 };
-                Control::Single { assign }
+                Control::Single { assign, reset }
             }
             Some(b) => {
                 if let Some(a) = assigns.first() {
@@ -176,7 +178,8 @@ impl Checker<'_> {
     }
 
     /// Checks one set of assignments (a single planner, or one mode): each target an
-    /// input, none twice, every input assigned, units agreeing.
+    /// input or a discrete state (`der x = 0`, set at the control step), none twice, every
+    /// input assigned, units agreeing.
     fn assignments(
         &mut self,
         file: FileId,
@@ -185,14 +188,51 @@ impl Checker<'_> {
         scope: &Scope,
         owner_span: Span,
         owner: &str,
-    ) -> Vec<Assignment> {
+    ) -> (Vec<Assignment>, Vec<Reset>) {
         let mut out: Vec<Assignment> = Vec::new();
+        let mut resets: Vec<Reset> = Vec::new();
         let mut seen: HashMap<usize, Span> = HashMap::new();
+        let mut seen_states: HashMap<usize, Span> = HashMap::new();
         for a in assigns {
             let lowered = self.lower(&a.value, scope);
             let sys = &self.model.systems[system];
-            let Some(i) = sys.inputs.iter().position(|v| v.var.name == a.target.text) else {
-                let is_state = sys.states.iter().any(|v| v.name == a.target.text);
+            let input = sys.inputs.iter().position(|v| v.var.name == a.target.text);
+            let state = sys.states.iter().position(|v| v.name == a.target.text);
+            let discrete = state.filter(|s| {
+                sys.flow
+                    .get(*s)
+                    .and_then(|f| f.as_ref())
+                    .and_then(Expr::as_const)
+                    .is_some_and(|b| b == Bounds::point(0.0))
+            });
+            if let Some(s) = discrete {
+                if let Some(prev) = seen_states.insert(s, a.span) {
+                    self.push(
+                        Diagnostic::error(Code::DuplicateAssign, format!("state `{}` is set twice", a.target.text))
+                            .at(file, a.span, "set again here")
+                            .also(file, prev, "first set here"),
+                    );
+                    continue;
+                }
+                let Some((value, dim)) = lowered else {
+                    continue;
+                };
+                if let Some(u) = self.model.systems[system].states[s].unit {
+                    if !dim.fits(Dim::Known(u)) {
+                        self.unit_mismatch(
+                            file,
+                            a.value.span,
+                            dim,
+                            Dim::Known(u),
+                            &format!("state `{}`", a.target.text),
+                        );
+                        continue;
+                    }
+                }
+                resets.push(Reset { state: s, value });
+                continue;
+            }
+            let Some(i) = input else {
                 let inputs: Vec<String> = sys.inputs.iter().map(|v| v.var.name.clone()).collect();
                 let mut d = Diagnostic::error(
                     Code::AssignNonInput,
@@ -201,8 +241,15 @@ impl Checker<'_> {
                 .at(
                     file,
                     a.target.span,
-                    if is_state { "a state: only the plant's `der` changes it" } else { "not an input" },
+                    if state.is_some() {
+                        "a state that the plant changes: only its `der` does"
+                    } else {
+                        "not an input"
+                    },
                 );
+                if state.is_some() {
+                    d = d.note("a planner may set a discrete state, one whose derivative is 0 (`der x = 0`)");
+                }
                 if let Some(c) = crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str)) {
                     d = d.hint(format!("did you mean `{c}`?"));
                 } else if !inputs.is_empty() {
@@ -243,7 +290,8 @@ impl Checker<'_> {
             );
         }
         out.sort_by_key(|a| a.input);
-        out
+        resets.sort_by_key(|r| r.state);
+        (out, resets)
     }
 
     fn hierarchical(
@@ -257,7 +305,11 @@ impl Checker<'_> {
         // The behavior source: a network, or the expert's `rule`.
         let mut rule_scope = scope.clone();
         let source = match &b.source {
-            Some((name, args, span)) => {
+            Some(ast::BehaviorCall { head: ast::CallHead::Switch { nets, index, span: sw_span }, args, span }) => {
+                self.network_switch(file, nets, index, args, *span, *sw_span, scope)
+            }
+            Some(ast::BehaviorCall { head: ast::CallHead::Name(name), args, span }) => {
+                let span = *span;
                 let lowered: Vec<Option<(super::model::Expr, Dim)>> =
                     args.iter().map(|a| self.lower(a, scope)).collect();
                 let args: Option<Vec<_>> = lowered.into_iter().map(|l| l.map(|x| x.0)).collect();
@@ -275,7 +327,7 @@ impl Checker<'_> {
                                         args.as_ref().map_or(0, Vec::len)
                                     ),
                                 )
-                                .at(file, *span, "behavior network call")
+                                .at(file, span, "behavior network call")
                                 .also(
                                     decl.file,
                                     decl.span,
@@ -367,6 +419,15 @@ impl Checker<'_> {
             }
         }
         let selection = match &b.select {
+            ModeSelect::Rules(_) if matches!(source, Some(BehaviorSource::Switch { .. })) => {
+                self.push(
+                    Diagnostic::error(Code::PlannerShape, "a list of behavior networks needs `argmax`")
+                        .at(file, b.span, "rules cannot name the chosen network's outputs")
+                        .hint("write `behavior [n0, n1][index](args) argmax { m0, m1, ... }`"),
+                );
+                complete = false;
+                Selection::Argmax
+            }
             ModeSelect::Rules(rules) => {
                 let mut out = Vec::new();
                 for (k, r) in rules.iter().enumerate() {
@@ -406,8 +467,13 @@ impl Checker<'_> {
                 Selection::Rules { rules: out }
             }
             ModeSelect::Argmax(names) => {
-                if let Some(BehaviorSource::Network { net, .. }) = &source {
-                    let outputs = self.model.networks[*net].outputs;
+                let net = match &source {
+                    Some(BehaviorSource::Network { net, .. }) => Some(*net),
+                    Some(BehaviorSource::Switch { nets, .. }) => nets.first().copied(),
+                    _ => None,
+                };
+                if let Some(net) = net {
+                    let outputs = self.model.networks[net].outputs;
                     if outputs != names.len() || order.len() != names.len() {
                         self.push(
                             Diagnostic::error(
@@ -425,6 +491,8 @@ impl Checker<'_> {
                         );
                         complete = false;
                     }
+                } else if source.is_none() {
+                    complete = false; // the source's own error says why
                 } else {
                     self.push(Diagnostic::error(Code::ArgmaxCount, "`argmax` needs a behavior network").at(
                         file,
@@ -442,15 +510,100 @@ impl Checker<'_> {
                 continue;
             };
             let refs: Vec<&ast::Assign> = m.assigns.iter().collect();
-            let assign = self.assignments(file, system, &refs, scope, m.name.span, &format!("mode `{name}`"));
-            mode_defs.push(ModeDef { name: name.clone(), assign });
+            let (assign, reset) = self.assignments(file, system, &refs, scope, m.name.span, &format!("mode `{name}`"));
+            mode_defs.push(ModeDef { name: name.clone(), assign, reset });
         }
         let source = source?;
         complete.then_some(Control::Hierarchical { behavior: source, selection, modes: mode_defs })
     }
 
+    /// `[n0, n1, ...][index](args)`: networks of one shape, chosen by an expression over
+    /// the states (no network calls inside it).
+    #[allow(clippy::too_many_arguments)]
+    fn network_switch(
+        &mut self,
+        file: FileId,
+        names: &[ast::Name],
+        index: &ast::Expr,
+        args: &[ast::Expr],
+        span: Span,
+        switch_span: Span,
+        scope: &Scope,
+    ) -> Option<BehaviorSource> {
+        let lowered: Vec<Option<(super::model::Expr, Dim)>> = args.iter().map(|a| self.lower(a, scope)).collect();
+        let index_scope = Scope { networks: false, conditionals: false, what: "a network index", ..scope.clone() };
+        let index = self.lower(index, &index_scope).map(|x| x.0);
+        let mut nets = Vec::new();
+        let mut ok = true;
+        for n in names {
+            match self.globals.get(&n.text).copied() {
+                Some(Global::Network(net)) => nets.push(net),
+                Some(g) => {
+                    self.push(
+                        Diagnostic::error(Code::WrongKind, format!("`{}` is {}, not a network", n.text, g.kind())).at(
+                            file,
+                            n.span,
+                            "expected a network",
+                        ),
+                    );
+                    ok = false;
+                }
+                None => {
+                    let known = self.global_names(|g| matches!(g, Global::Network(_)));
+                    let refs: Vec<&str> = known.iter().map(String::as_str).collect();
+                    self.unknown(file, n.span, &n.text, "network", &refs);
+                    ok = false;
+                }
+            }
+        }
+        let args: Option<Vec<_>> = lowered.into_iter().map(|l| l.map(|x| x.0)).collect();
+        if !ok {
+            return None;
+        }
+        let first = &self.model.networks[nets[0]];
+        let (inputs, outputs, decl) = (first.inputs, first.outputs, first.origin);
+        for (net, n) in nets.iter().zip(names) {
+            let info = &self.model.networks[*net];
+            if info.ok && (info.inputs != args.as_ref().map_or(inputs, Vec::len) || info.outputs != outputs) {
+                self.push(
+                    Diagnostic::error(
+                        Code::NetworkArity,
+                        format!(
+                            "network `{}` has {} input(s) and {} output(s); the list needs {} and {outputs}",
+                            n.text,
+                            info.inputs,
+                            info.outputs,
+                            args.as_ref().map_or(inputs, Vec::len)
+                        ),
+                    )
+                    .at(file, n.span, "different shape")
+                    .also(
+                        decl.file,
+                        decl.span,
+                        format!("`{}` has {inputs} input(s), {outputs} output(s)", names[0].text),
+                    )
+                    .hint("every network of the list is called with the same arguments and has the same outputs"),
+                );
+                ok = false;
+            }
+        }
+        if args.as_ref().is_some_and(|a| a.len() != inputs) && ok {
+            self.push(
+                Diagnostic::error(
+                    Code::NetworkArity,
+                    format!("the networks take {inputs} input(s) but are given {}", args.as_ref().map_or(0, Vec::len)),
+                )
+                .at(file, span, "behavior network call")
+                .also(file, switch_span, "the networks"),
+            );
+            ok = false;
+        }
+        let (args, index) = (args?, index?);
+        ok.then_some(BehaviorSource::Switch { nets, index, args })
+    }
+
     /// Lowers a mode condition; comparisons must agree in units.
-    fn condition(&mut self, c: &ast::Condition, scope: &Scope) -> Option<Cond> {
+    pub(super) fn condition(&mut self, c: &ast::Condition, scope: &Scope) -> Option<Cond> {
         match c {
             ast::Condition::Not(inner, _) => Some(Cond::Not { arg: Box::new(self.condition(inner, scope)?) }),
             ast::Condition::And(parts, _) | ast::Condition::Or(parts, _) => {

@@ -137,6 +137,10 @@ impl Checker<'_> {
                 Some(aff)
             }
             Expr::Neg { arg } => Some(self.affine(file, arg, child(a, 0)?, n)?.neg()),
+            Expr::If { .. } => {
+                self.not_linear(file, a.span, "a conditional expression");
+                None
+            }
             Expr::Bin { kind, lhs, rhs } => {
                 let (x, y) = (self.affine(file, lhs, child(a, 0)?, n)?, self.affine(file, rhs, child(a, 1)?, n)?);
                 match kind {

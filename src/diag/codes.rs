@@ -54,6 +54,7 @@ codes! {
     BadExponent = "E0205", "exponent is not a whole number";
     ConstCycle = "E0206", "constants defined in terms of each other";
     ConstUndefined = "E0207", "constant is undefined (division by zero, square root of a negative)";
+    ConditionalNotAllowed = "E0208", "conditional expression outside a planner";
     // Units
     UnitMismatch = "E0301", "unit mismatch";
     BadUnit = "E0302", "unit not allowed here";

@@ -7,7 +7,7 @@
 use super::lower::{Eval, saturate};
 use super::sets::{box_may_meet, may_meet, surely_inside, time_piece};
 use super::{Ctx, Why};
-use crate::check::model::{Control, Selection, Trigger};
+use crate::check::model::{BehaviorSource, Control, Selection, Trigger, switch_pick};
 use crate::numeric::{Input, Interval, TaylorModel, flowpipe_until};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
@@ -171,8 +171,8 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     let start = ctx.step_time(k);
     let mut step = Step { going: Vec::new(), finished: Vec::new() };
     for m in modes {
-        let inputs = control_inputs(ctx, &eval, m).map_err(|w| (w, with(&x)))?;
-        let fp = flowpipe_until(&ctx.flow, &x, &inputs, &ctx.params, ctx.period, &ctx.settings)
+        let (inputs, x0) = control_inputs(ctx, &eval, &x, m).map_err(|w| (w, with(&x)))?;
+        let fp = flowpipe_until(&ctx.flow, &x0, &inputs, &ctx.params, ctx.period, &ctx.settings)
             .map_err(|e| (Why::Flow(e.to_string()), with(&x)))?;
         let mut branch = l.branch.clone();
         if let Some(m) = m
@@ -182,7 +182,9 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         }
         let mut track = l.track.clone();
         track.branch = branch.clone();
-        let mut hull: Option<Vec<Interval>> = None;
+        // A reset makes the step's start a jump: the state before it is reachable at the
+        // step's time too (for step 0 no earlier box holds it).
+        let mut hull: Option<Vec<Interval>> = has_reset(ctx, m).then(|| x.iter().map(TaylorModel::bound).collect());
         for seg in &fp.segments {
             for target in &ctx.targets {
                 if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
@@ -270,17 +272,33 @@ fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why>
             }
         }
         Selection::Argmax => {
-            let crate::check::model::BehaviorSource::Network { net, args } = behavior else {
-                return Err(Why::Unsupported("argmax over a rule-based behavior".into()));
+            let (nets, args) = match behavior {
+                BehaviorSource::Network { net, args } => (vec![*net], args),
+                BehaviorSource::Switch { nets, index, args } => {
+                    // Every network the index may pick (the pick is monotone in the value).
+                    let r = eval.eval(index)?.bound();
+                    let (lo, hi) = (switch_pick(r.lo(), nets.len()), switch_pick(r.hi(), nets.len()));
+                    (nets[lo..=hi.max(lo)].to_vec(), args)
+                }
+                BehaviorSource::Rule { .. } => {
+                    return Err(Why::Unsupported("argmax over a rule-based behavior".into()));
+                }
             };
-            let ranges: Vec<Interval> = (0..modes.len())
-                .map(|i| {
-                    let e = crate::check::model::Expr::Net { net: *net, args: args.clone(), output: i };
-                    eval.eval(&e).map(|m| m.bound())
-                })
-                .collect::<Result<_, _>>()?;
-            let best_lo = ranges.iter().map(|r| r.lo()).fold(f64::NEG_INFINITY, f64::max);
-            out.extend((0..modes.len()).filter(|&i| ranges[i].hi() >= best_lo));
+            for net in nets {
+                let ranges: Vec<Interval> = (0..modes.len())
+                    .map(|i| {
+                        let e = crate::check::model::Expr::Net { net, args: args.clone(), output: i };
+                        eval.eval(&e).map(|m| m.bound())
+                    })
+                    .collect::<Result<_, _>>()?;
+                let best_lo = ranges.iter().map(|r| r.lo()).fold(f64::NEG_INFINITY, f64::max);
+                for i in (0..modes.len()).filter(|&i| ranges[i].hi() >= best_lo) {
+                    if !out.contains(&i) {
+                        out.push(i);
+                    }
+                }
+            }
+            out.sort_unstable();
         }
     }
     if out.is_empty() {
@@ -289,15 +307,37 @@ fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why>
     Ok(out)
 }
 
-/// The planner's inputs on the cell in mode `m` (or the single planner's), saturated.
-fn control_inputs(ctx: &Ctx<'_>, eval: &Eval<'_>, m: Option<usize>) -> Result<Vec<Input>, Why> {
-    let assign = match (&ctx.plan.controller.control, m) {
-        (Control::Single { assign }, _) => assign,
+/// Whether the planner (in mode `m`) resets a discrete state.
+fn has_reset(ctx: &Ctx<'_>, m: Option<usize>) -> bool {
+    match &ctx.plan.controller.control {
+        Control::Single { reset, .. } => !reset.is_empty(),
+        Control::Hierarchical { modes, .. } => m.and_then(|m| modes.get(m)).is_some_and(|md| !md.reset.is_empty()),
+    }
+}
+
+/// The planner's inputs on the cell in mode `m` (or the single planner's), saturated, and
+/// the state the step starts from: `x` with the planner's resets (read from `x`) applied.
+fn control_inputs(
+    ctx: &Ctx<'_>,
+    eval: &Eval<'_>,
+    x: &[TaylorModel],
+    m: Option<usize>,
+) -> Result<(Vec<Input>, Vec<TaylorModel>), Why> {
+    let (assign, reset) = match (&ctx.plan.controller.control, m) {
+        (Control::Single { assign, reset }, _) => (assign, reset),
         (Control::Hierarchical { modes, .. }, Some(m)) => {
-            &modes.get(m).ok_or_else(|| Why::Expression(format!("mode {m} is out of range")))?.assign
+            let mode = modes.get(m).ok_or_else(|| Why::Expression(format!("mode {m} is out of range")))?;
+            (&mode.assign, &mode.reset)
         }
         (Control::Hierarchical { .. }, None) => return Err(Why::Expression("no mode selected".into())),
     };
+    let mut start = x.to_vec();
+    for r in reset {
+        let v = eval.eval(&r.value)?;
+        let slot =
+            start.get_mut(r.state).ok_or_else(|| Why::Expression(format!("state {} is out of range", r.state)))?;
+        *slot = v;
+    }
     let mut inputs = vec![Input::Interval(Interval::ZERO); ctx.plan.system.inputs.len()];
     for a in assign {
         let mut u = eval.eval(&a.value)?;
@@ -308,7 +348,7 @@ fn control_inputs(ctx: &Ctx<'_>, eval: &Eval<'_>, m: Option<usize>) -> Result<Ve
             *slot = Input::Model(u);
         }
     }
-    Ok(inputs)
+    Ok((inputs, start))
 }
 
 /// The state whose cell variable contributes most to the models (each state's

@@ -3,7 +3,7 @@
 //! and the plant's flow as a `numeric::Expr` for the validated integrator.
 
 use super::Why;
-use crate::check::model::{BinOp, Cmp, Cond, Expr, Func};
+use crate::check::model::{BinOp, Cmp, Cond, Expr, Func, IfArm};
 use crate::nn::Network;
 use crate::nn::bounds::{Method, enclose, relu_model};
 use crate::numeric::{self, Interval, TaylorModel, TmError, Univariate};
@@ -75,7 +75,39 @@ impl<'a> Eval<'a> {
                 let outs = self.network(*net, args)?;
                 outs.get(*output).cloned().ok_or_else(|| bad_index("network output", *output))
             }
+            Expr::If { arms, otherwise } => self.conditional(arms, otherwise),
         }
+    }
+
+    /// The arm that holds on the whole cell; where the cell straddles conditions, the
+    /// interval hull of every branch that may be taken (sound, and tight once the cell is
+    /// split along the condition).
+    fn conditional(&self, arms: &[IfArm], otherwise: &Expr) -> Result<TaylorModel, Why> {
+        let mut taken: Vec<&Expr> = Vec::new();
+        let mut decided = false;
+        for a in arms {
+            match self.truth(&a.cond)? {
+                Some(false) => continue,
+                Some(true) => {
+                    taken.push(&a.value);
+                    decided = true;
+                    break;
+                }
+                None => taken.push(&a.value),
+            }
+        }
+        if !decided {
+            taken.push(otherwise);
+        }
+        if let [one] = taken.as_slice() {
+            return self.eval(one);
+        }
+        let mut hull: Option<Interval> = None;
+        for e in taken {
+            let b = self.eval(e)?.bound();
+            hull = Some(hull.map_or(b, |h| h.hull(b)));
+        }
+        self.constant(hull.unwrap_or(Interval::ZERO))
     }
 
     fn call(&self, func: Func, args: &[Expr]) -> Result<TaylorModel, Why> {
@@ -230,5 +262,6 @@ pub fn flow_expr(e: &Expr) -> Result<numeric::Expr, Why> {
             F::Apply(f, Box::new(flow_expr(a)?))
         }
         Expr::Net { .. } => return Err(unsupported("a network")),
+        Expr::If { .. } => return Err(unsupported("a conditional expression")),
     })
 }

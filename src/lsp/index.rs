@@ -225,6 +225,13 @@ impl Index {
                 self.link(file, f, d);
                 args.iter().for_each(|a| self.expr(file, sys, a));
             }
+            ExprKind::If(arms, otherwise) => {
+                for (c, v) in arms {
+                    self.condition(file, sys, c);
+                    self.expr(file, sys, v);
+                }
+                self.expr(file, sys, otherwise);
+            }
         }
     }
 
@@ -304,10 +311,21 @@ impl Index {
                             }
                         }
                         PlannerMember::Behavior(b) => {
-                            if let Some((n, args, _)) = &b.source {
-                                let d = self.global(&n.text);
-                                self.link(file, n, d);
-                                args.iter().for_each(|a| self.expr(file, sys, a));
+                            if let Some(call) = &b.source {
+                                match &call.head {
+                                    ast::CallHead::Name(n) => {
+                                        let d = self.global(&n.text);
+                                        self.link(file, n, d);
+                                    }
+                                    ast::CallHead::Switch { nets, index, .. } => {
+                                        for n in nets {
+                                            let d = self.global(&n.text);
+                                            self.link(file, n, d);
+                                        }
+                                        self.expr(file, sys, index);
+                                    }
+                                }
+                                call.args.iter().for_each(|a| self.expr(file, sys, a));
                             }
                             let modes: Vec<&ast::Name> = match &b.select {
                                 ast::ModeSelect::Rules(rules) => {

@@ -5,7 +5,7 @@
 
 use super::prog::{BatchNet, CompileError, Compiler, LANES, Lane, NetScratch, Prog, mid, state_free};
 use super::sets::{Set, poly_times};
-use crate::check::model::{BehaviorSource, BinOp, Control, Expr, Selection, Trigger};
+use crate::check::model::{Assignment, BehaviorSource, BinOp, Control, Expr, Reset, Selection, Trigger, switch_pick};
 use crate::plan::ReachPlan;
 
 /// Default RK4 sub-steps per control period for flows that are not polynomial in time.
@@ -27,12 +27,20 @@ enum Sel {
     /// `(mode, index into the select program's results or None for otherwise)`.
     Rules(Vec<(usize, Option<usize>)>),
     Argmax,
+    /// A list of networks: result 0 is the index, then every network's outputs in turn.
+    Switch {
+        nets: usize,
+    },
 }
+
+/// A control program and the register each of its results is written to (an input's,
+/// or a discrete state's for a planner's reset).
+type Law = (Prog, Vec<usize>);
 
 #[derive(Debug, Clone)]
 enum Ctrl {
-    Single { prog: Prog, inputs: Vec<usize> },
-    Hier { select: Prog, sel: Sel, trigger: Option<Trigger>, modes: Vec<(Prog, Vec<usize>)> },
+    Single { law: Law },
+    Hier { select: Prog, sel: Sel, trigger: Option<Trigger>, modes: Vec<Law> },
 }
 
 #[derive(Debug, Clone)]
@@ -228,11 +236,7 @@ impl Loop {
         let mut c = Compiler::new(ns, ni, np, &shapes);
 
         let (ctrl, mode_names) = match &plan.controller.control {
-            Control::Single { assign } => {
-                let exprs: Vec<&Expr> = assign.iter().map(|a| &a.value).collect();
-                let prog = c.program(&exprs, &[])?;
-                (Ctrl::Single { prog, inputs: assign.iter().map(|a| a.input).collect() }, vec![])
-            }
+            Control::Single { assign, reset } => (Ctrl::Single { law: law(&mut c, assign, reset, ns, ni)? }, vec![]),
             Control::Hierarchical { behavior, selection, modes } => {
                 let (select, sel) = match selection {
                     Selection::Rules { rules } => {
@@ -253,6 +257,9 @@ impl Loop {
                     }
                     Selection::Argmax => match behavior {
                         BehaviorSource::Network { net, args } => (c.net_outputs(*net, args)?, Sel::Argmax),
+                        BehaviorSource::Switch { nets, index, args } => {
+                            (c.switch_outputs(nets, index, args)?, Sel::Switch { nets: nets.len() })
+                        }
                         BehaviorSource::Rule { features } => {
                             let exprs: Vec<&Expr> = features.iter().collect();
                             (c.program(&exprs, &[])?, Sel::Argmax)
@@ -266,16 +273,12 @@ impl Loop {
                 }
                 let mut compiled = Vec::new();
                 for m in modes {
-                    let exprs: Vec<&Expr> = m.assign.iter().map(|a| &a.value).collect();
-                    compiled.push((c.program(&exprs, &[])?, m.assign.iter().map(|a| a.input).collect()));
+                    compiled.push(law(&mut c, &m.assign, &m.reset, ns, ni)?);
                 }
                 let names = modes.iter().map(|m| m.name.clone()).collect();
                 (Ctrl::Hier { select, sel, trigger: plan.controller.trigger, modes: compiled }, names)
             }
         };
-        if inputs_out_of_range(&ctrl, ni) {
-            return Err(CompileError("an assignment names an input that the system does not have".into()));
-        }
 
         let mut updates = Vec::new();
         for u in &plan.setup.updates {
@@ -371,7 +374,7 @@ impl Loop {
         let k = self.horizon_steps;
         let (mut total, mut select) = (0, 0);
         match &self.ctrl {
-            Ctrl::Single { prog, .. } => total += k * net_cost(prog),
+            Ctrl::Single { law: (prog, _) } => total += k * net_cost(prog),
             Ctrl::Hier { select: s, trigger, modes, .. } => {
                 let fires = match trigger {
                     Some(Trigger::Once) => 1,
@@ -568,10 +571,10 @@ impl Loop {
     /// Mode selection (when the trigger fires) and the inputs, saturated.
     fn control(&self, b: &mut Batch, k: usize, updated: bool) {
         match &self.ctrl {
-            Ctrl::Single { prog, inputs } => {
+            Ctrl::Single { law: (prog, dsts) } => {
                 prog.run(&mut b.regs, &self.nets, &mut b.scratch);
-                for (r, i) in prog.results.iter().zip(inputs) {
-                    b.regs[self.states + i] = b.regs[*r];
+                for (r, d) in prog.results.iter().zip(dsts) {
+                    b.regs[*d] = b.regs[*r];
                 }
             }
             Ctrl::Hier { select, sel, trigger, modes } => {
@@ -594,15 +597,11 @@ impl Loop {
                                     c.is_none_or(|c| select.results.get(c).is_some_and(|r| b.regs[*r][l] != 0.0))
                                 })
                                 .map(|(m, _)| *m),
-                            Sel::Argmax => {
-                                let mut best: Option<(usize, f64)> = None;
-                                for (m, r) in select.results.iter().enumerate().take(modes.len()) {
-                                    let v = b.regs[*r][l];
-                                    if best.is_none_or(|(_, bv)| v > bv) {
-                                        best = Some((m, v));
-                                    }
-                                }
-                                best.map(|(m, _)| m)
+                            Sel::Argmax => argmax_lane(&b.regs, &select.results, modes.len(), l),
+                            Sel::Switch { nets } => {
+                                let k = select.results.first().map_or(0, |r| switch_pick(b.regs[*r][l], *nets));
+                                let from = (1 + k * modes.len()).min(select.results.len());
+                                argmax_lane(&b.regs, &select.results[from..], modes.len(), l)
                             }
                         };
                         if let Some(m) = picked {
@@ -617,15 +616,15 @@ impl Loop {
                 let Some(first) = first else { return };
                 let m0 = b.mode[first];
                 if (0..LANES).all(|l| b.status[l] != RUNNING || b.mode[l] == m0) {
-                    if let Some((prog, inputs)) = modes.get(m0) {
+                    if let Some((prog, dsts)) = modes.get(m0) {
                         prog.run(&mut b.regs, &self.nets, &mut b.scratch);
-                        for (r, i) in prog.results.iter().zip(inputs) {
-                            b.regs[self.states + i] = b.regs[*r];
+                        for (r, d) in prog.results.iter().zip(dsts) {
+                            b.regs[*d] = b.regs[*r];
                         }
                     }
                 } else {
                     let fixed = self.states + self.inputs + self.params;
-                    for (m, (prog, inputs)) in modes.iter().enumerate() {
+                    for (m, (prog, dsts)) in modes.iter().enumerate() {
                         b.idx.clear();
                         b.idx.extend((0..LANES).filter(|&l| b.status[l] == RUNNING && b.mode[l] == m));
                         if b.idx.is_empty() {
@@ -637,9 +636,9 @@ impl Loop {
                             }
                         }
                         prog.run(&mut b.sub, &self.nets, &mut b.scratch);
-                        for (r, i) in prog.results.iter().zip(inputs) {
+                        for (r, dst) in prog.results.iter().zip(dsts) {
                             for (d, &l) in b.idx.iter().enumerate() {
-                                b.regs[self.states + i][l] = b.sub[*r][d];
+                                b.regs[*dst][l] = b.sub[*r][d];
                             }
                         }
                     }
@@ -810,11 +809,27 @@ impl Loop {
     }
 }
 
-fn inputs_out_of_range(ctrl: &Ctrl, ni: usize) -> bool {
-    match ctrl {
-        Ctrl::Single { inputs, .. } => inputs.iter().any(|i| *i >= ni),
-        Ctrl::Hier { modes, .. } => modes.iter().any(|(_, inputs)| inputs.iter().any(|i| *i >= ni)),
+/// One control law: the inputs' expressions, then the resets', each result written to its
+/// input's register (after the states) or its state's register.
+fn law(c: &mut Compiler, assign: &[Assignment], reset: &[Reset], ns: usize, ni: usize) -> Result<Law, CompileError> {
+    if assign.iter().any(|a| a.input >= ni) || reset.iter().any(|r| r.state >= ns) {
+        return Err(CompileError("an assignment names a variable that the system does not have".into()));
     }
+    let exprs: Vec<&Expr> = assign.iter().map(|a| &a.value).chain(reset.iter().map(|r| &r.value)).collect();
+    let dsts = assign.iter().map(|a| ns + a.input).chain(reset.iter().map(|r| r.state)).collect();
+    Ok((c.program(&exprs, &[])?, dsts))
+}
+
+/// The first of the largest of `n` results in lane `l`.
+fn argmax_lane(regs: &[Lane], results: &[usize], n: usize, l: usize) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (m, r) in results.iter().enumerate().take(n) {
+        let v = regs[*r][l];
+        if best.is_none_or(|(_, bv)| v > bv) {
+            best = Some((m, v));
+        }
+    }
+    best.map(|(m, _)| m)
 }
 
 fn compile_flow(c: &mut Compiler, flow: &[Expr], ns: usize) -> Result<Flow, CompileError> {

@@ -74,6 +74,13 @@ enum Op {
         a: usize,
         e: i32,
     },
+    /// `dst = if c != 0 { a } else { b }` lane by lane.
+    Select {
+        dst: usize,
+        c: usize,
+        a: usize,
+        b: usize,
+    },
     /// Outputs of network `net` at the registers `args`, into `dst..dst + outputs`.
     Net {
         net: usize,
@@ -274,6 +281,11 @@ impl Prog {
                     let (x, d) = (&lo[*a], &mut hi[0]);
                     (0..LANES).for_each(|l| d[l] = x[l].powi(*e));
                 }
+                Op::Select { dst, c, a, b } => {
+                    let (lo, hi) = regs.split_at_mut(*dst);
+                    let (k, x, y, d) = (&lo[*c], &lo[*a], &lo[*b], &mut hi[0]);
+                    (0..LANES).for_each(|l| d[l] = if k[l] != 0.0 { x[l] } else { y[l] });
+                }
                 Op::Net { net, args, dst } => {
                     if let Some(n) = nets.get(*net) {
                         n.eval_lanes(regs, args, *dst, s);
@@ -289,7 +301,7 @@ impl Prog {
         let mut nets = Vec::new();
         for op in &self.ops {
             match op {
-                Op::Un { .. } | Op::Bin { .. } | Op::Powi { .. } => flops += 1,
+                Op::Un { .. } | Op::Bin { .. } | Op::Powi { .. } | Op::Select { .. } => flops += 1,
                 Op::Net { net, .. } => nets.push(*net),
                 Op::Const { .. } | Op::Copy { .. } => {}
             }
@@ -374,6 +386,22 @@ impl<'a> Compiler<'a> {
         }
         for c in conds {
             results.push(self.cond(&mut b, c)?);
+        }
+        Ok(Prog { ops: b.ops, results })
+    }
+
+    /// The index, then all outputs of every network of `nets` at `args` (a behavior
+    /// layer's list of networks), as results.
+    pub fn switch_outputs(&mut self, nets: &[usize], index: &Expr, args: &[Expr]) -> Result<Prog, CompileError> {
+        let mut b = Build { ops: Vec::new(), calls: Vec::new() };
+        let r = self.expr(&mut b, index)?;
+        let idx = self.temp();
+        b.ops.push(Op::Copy { dst: idx, a: r });
+        let mut results = vec![idx];
+        for net in nets {
+            let first = self.call(&mut b, *net, args)?;
+            let outs = self.nets.get(*net).map_or(0, |n| n.1);
+            results.extend(first..first + outs);
         }
         Ok(Prog { ops: b.ops, results })
     }
@@ -494,6 +522,16 @@ impl<'a> Compiler<'a> {
                 }
                 first + output
             }
+            Expr::If { arms, otherwise } => {
+                let mut acc = self.expr(b, otherwise)?;
+                for arm in arms.iter().rev() {
+                    let (c, a) = (self.cond(b, &arm.cond)?, self.expr(b, &arm.value)?);
+                    let dst = self.temp();
+                    b.ops.push(Op::Select { dst, c, a, b: acc });
+                    acc = dst;
+                }
+                acc
+            }
         })
     }
 
@@ -537,7 +575,9 @@ impl<'a> Compiler<'a> {
 pub fn constant_value(e: &Expr) -> Option<f64> {
     Some(match e {
         Expr::Const { lo, hi } => mid(*lo, *hi),
-        Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } | Expr::Net { .. } => return None,
+        Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } | Expr::Net { .. } | Expr::If { .. } => {
+            return None;
+        }
         Expr::Neg { arg } => -constant_value(arg)?,
         Expr::Bin { kind, lhs, rhs } => {
             let (x, y) = (constant_value(lhs)?, constant_value(rhs)?);
@@ -576,5 +616,16 @@ pub fn state_free(e: &Expr) -> bool {
         Expr::Bin { lhs, rhs, .. } => state_free(lhs) && state_free(rhs),
         Expr::Pow { base, .. } => state_free(base),
         Expr::Call { args, .. } | Expr::Net { args, .. } => args.iter().all(state_free),
+        Expr::If { arms, otherwise } => {
+            state_free(otherwise) && arms.iter().all(|a| state_free(&a.value) && cond_state_free(&a.cond))
+        }
+    }
+}
+
+fn cond_state_free(c: &Cond) -> bool {
+    match c {
+        Cond::Cmp { lhs, rhs, .. } => state_free(lhs) && state_free(rhs),
+        Cond::And { args } | Cond::Or { args } => args.iter().all(cond_state_free),
+        Cond::Not { arg } => cond_state_free(arg),
     }
 }

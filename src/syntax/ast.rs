@@ -67,6 +67,8 @@ pub enum ExprKind {
     Call(Name, Vec<Expr>),
     /// `e[i]`: one output of a multi-output network.
     Index(Box<Expr>, Box<Expr>),
+    /// `if c1 then a1 elseif c2 then a2 ... else b`: the first arm whose condition holds.
+    If(Vec<(Condition, Expr)>, Box<Expr>),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -229,10 +231,26 @@ pub enum PlannerMember {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Behavior {
-    /// `mu(args)` or `rule(args)`; absent in `behavior { ... }`.
-    pub source: Option<(Name, Vec<Expr>, Span)>,
+    /// `mu(args)`, `[n0, n1][e](args)` or `rule(args)`; absent in `behavior { ... }`.
+    pub source: Option<BehaviorCall>,
     pub select: ModeSelect,
     pub span: Span,
+}
+
+/// The behavior layer's call: what is called, its arguments, the span of the whole call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BehaviorCall {
+    pub head: CallHead,
+    pub args: Vec<Expr>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CallHead {
+    /// A network, or `rule`.
+    Name(Name),
+    /// `[n0, n1, ...][e]`: the network at position `e` (rounded to the nearest whole number).
+    Switch { nets: Vec<Name>, index: Box<Expr>, span: Span },
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -81,6 +81,9 @@ fn is_keyword(rule: Rule) -> bool {
             | k_on
             | k_in
             | k_if
+            | k_then
+            | k_elseif
+            | k_else
             | k_and
             | k_or
             | k_not
@@ -471,6 +474,29 @@ impl Builder<'_> {
                 }
                 Ok((Expr { kind: ExprKind::Call(name, args), span }, depth))
             }
+            Rule::if_expr => {
+                let mut arms = Vec::new();
+                let mut cond = None;
+                let mut depth = 1;
+                for c in p.into_inner().filter(|c| !is_keyword(c.as_rule())) {
+                    if c.as_rule() == Rule::condition {
+                        cond = Some(self.condition(c).map_err(|_| Deep::Stop)?);
+                        continue;
+                    }
+                    let (e, d) = self.expr_depth(c)?;
+                    depth = depth.max(d + 1);
+                    match cond.take() {
+                        Some(k) => arms.push((k, e)),
+                        None => {
+                            if depth > MAX_EXPR_DEPTH {
+                                return Err(Deep::TooDeep);
+                            }
+                            return Ok((Expr { kind: ExprKind::If(arms, Box::new(e)), span }, depth));
+                        }
+                    }
+                }
+                Err(Deep::Stop)
+            }
             _ => Err(Deep::Stop),
         }
     }
@@ -577,18 +603,7 @@ impl Builder<'_> {
             Rule::behavior => {
                 let mut k = Kids::of(p);
                 let source = match k.next_if(Rule::behavior_source) {
-                    Some(s) => {
-                        let sspan = self.span(&s);
-                        let mut sk = Kids::of(s);
-                        let name = self.name(&mut sk, sspan)?;
-                        let mut args = Vec::new();
-                        if let Some(a) = sk.next() {
-                            for e in a.into_inner() {
-                                args.push(self.expr(e)?);
-                            }
-                        }
-                        Some((name, args, sspan))
-                    }
+                    Some(s) => Some(self.behavior_call(s)?),
                     None => None,
                 };
                 let sel = self.need(&mut k, span, "mode selection")?;
@@ -608,6 +623,36 @@ impl Builder<'_> {
             }
             _ => return self.bug(span, "planner member"),
         })
+    }
+
+    fn behavior_call(&mut self, s: Pair<Rule>) -> R<BehaviorCall> {
+        let span = self.span(&s);
+        let mut sk = Kids::of(s);
+        let head = match sk.next_if(Rule::net_switch) {
+            Some(sw) => {
+                let swspan = self.span(&sw);
+                let mut nets = Vec::new();
+                let mut index = None;
+                for c in sw.into_inner() {
+                    match c.as_rule() {
+                        Rule::expr => index = Some(self.expr(c)?),
+                        _ => nets.push(self.name_of(&c)),
+                    }
+                }
+                let Some(index) = index else {
+                    return self.bug(swspan, "network index");
+                };
+                CallHead::Switch { nets, index: Box::new(index), span: swspan }
+            }
+            None => CallHead::Name(self.name(&mut sk, span)?),
+        };
+        let mut args = Vec::new();
+        if let Some(a) = sk.next() {
+            for e in a.into_inner() {
+                args.push(self.expr(e)?);
+            }
+        }
+        Ok(BehaviorCall { head, args, span })
     }
 
     fn mode_rule(&mut self, p: Pair<Rule>) -> R<ModeRule> {

@@ -10,6 +10,9 @@ use crate::diag::{Code, Diagnostic, FileId, Span};
 /// Deepest bracket nesting accepted (`(`, `[`, `{` together).
 pub const MAX_NESTING: usize = 64;
 /// Longest run of operators with no operand between them (`- - - x`).
+/// Most conditional expressions (`then`) in one item: each may nest inside the last
+/// without a bracket, so this bounds the parser's recursion as [`MAX_NESTING`] does.
+pub const MAX_CONDITIONALS: usize = 64;
 pub const MAX_OPERATOR_RUN: usize = 16;
 /// Most `^` in one item (each one is a level of right-nested power).
 pub const MAX_POWERS: usize = 256;
@@ -59,6 +62,7 @@ pub fn split(file: FileId, text: &str) -> Split {
     let mut chunk_start = 0usize;
     let mut chunk_bad = false;
     let mut chunk_powers = 0usize;
+    let mut chunk_thens = 0usize;
     let mut op_run = 0usize;
     let mut owner = String::new();
     let mut line_has_code = false;
@@ -219,8 +223,23 @@ pub fn split(file: FileId, text: &str) -> Split {
                     chunk_start = start;
                     chunk_bad = false;
                     chunk_powers = 0;
+                    chunk_thens = 0;
                     owner = format!("{word} {}", next_word(text, i));
                     owner = owner.trim_end().to_string();
+                }
+                if word == "then" || word == "elseif" {
+                    chunk_thens += 1;
+                    if chunk_thens == MAX_CONDITIONALS + 1 && !chunk_bad {
+                        out.diagnostics.push(
+                            Diagnostic::error(
+                                Code::TooDeep,
+                                format!("more than {MAX_CONDITIONALS} conditional branches in one item"),
+                            )
+                            .at(file, Span::new(start, i), "one too many")
+                            .hint("split the item, or name repeated parts with `const` items"),
+                        );
+                        chunk_bad = true;
+                    }
                 }
                 has_code = true;
                 op_run = 0;

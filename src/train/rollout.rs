@@ -63,6 +63,14 @@ pub fn eval(e: &Expr, env: &Env) -> Result<f64, String> {
         }
         Expr::Net { net, output, .. } => (env.net)(*net, *output)
             .ok_or_else(|| "the expression calls a network, which is not available here".to_string())?,
+        Expr::If { arms, otherwise } => {
+            for a in arms {
+                if holds(&a.cond, env)? {
+                    return eval(&a.value, env);
+                }
+            }
+            eval(otherwise, env)?
+        }
     })
 }
 
@@ -180,10 +188,10 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             }
             let mut u = vec![0.0; ni];
             let triggered = trigger_at(k);
-            let assign = match &ep.control {
-                Control::Single { assign } => assign,
+            let (assign, reset) = match &ep.control {
+                Control::Single { assign, reset } => (assign, reset),
                 Control::Hierarchical { behavior, selection, modes } => {
-                    if let BehaviorSource::Network { .. } = behavior {
+                    if let BehaviorSource::Network { .. } | BehaviorSource::Switch { .. } = behavior {
                         return Err(format!("the expert `{}` calls a network", ep.name));
                     }
                     let Selection::Rules { rules } = selection else {
@@ -195,7 +203,7 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
                     }
                     let m = mode.unwrap_or(0);
                     match modes.get(m) {
-                        Some(md) => &md.assign,
+                        Some(md) => (&md.assign, &md.reset),
                         None => return Err(format!("the expert `{}` has no mode {m}", ep.name)),
                     }
                 }
@@ -246,6 +254,15 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
                             d.push(xin, y, mask);
                         }
                     }
+                }
+            }
+            // The planner's resets, all read from the state the decision was made in.
+            let env = Env { x: &x, u: &u, p: &p, net: &nets };
+            let set: Vec<(usize, f64)> =
+                reset.iter().map(|r| eval(&r.value, &env).map(|v| (r.state, v))).collect::<Result<_, _>>()?;
+            for (s, v) in set {
+                if let Some(xs) = x.get_mut(s) {
+                    *xs = v;
                 }
             }
             x = integrate(&flow, &x, &u, &p, period)?;

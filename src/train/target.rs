@@ -128,9 +128,16 @@ pub fn analyse(model: &Model, tp: &Planner) -> Result<Plan, String> {
         Ok(())
     };
     match &tp.control {
-        Control::Single { assign } => motion(assign, None, &mut jobs)?,
+        Control::Single { assign, .. } => motion(assign, None, &mut jobs)?,
         Control::Hierarchical { behavior, selection, modes } => {
             let names: Vec<String> = modes.iter().map(|m| m.name.clone()).collect();
+            if let BehaviorSource::Switch { .. } = behavior {
+                return Err(format!(
+                    "planner `{}` chooses its behavior network from a list: `hnnc train` fits one behavior network \
+                     per planner, not a list",
+                    tp.name
+                ));
+            }
             if let BehaviorSource::Network { net, args } = behavior {
                 let outputs = model.networks[*net].outputs;
                 let levels = match selection {
