@@ -150,8 +150,10 @@ impl Peers {
     }
 }
 
-/// (benchmark id, network) of a block, from the spec file's stem and the planner's name.
-fn label(file: &str, planner: &str) -> (String, String) {
+/// (benchmark id, network) of a block, from the spec file's stem, the planner's and the
+/// scenario's names (VerticalCAS has one planner of nine ReLU networks and one scenario per
+/// initial climb rate).
+fn label(file: &str, planner: &str, scenario: &str) -> (String, String) {
     let net = planner.strip_prefix("C_").unwrap_or(planner).to_string();
     if let Some(k) = file.strip_prefix("reachnn_b") {
         return (format!("B{k}"), net);
@@ -163,6 +165,7 @@ fn label(file: &str, planner: &str) -> (String, String) {
         "tora" => ("TORA-H".into(), net),
         "unicycle" => ("UNI".into(), "relu".into()),
         "single_pendulum" => ("SP".into(), "relu".into()),
+        "vertical_cas" => ("VCAS".into(), format!("relu ×9, {scenario}")),
         _ => (file.to_string(), net),
     }
 }
@@ -193,7 +196,7 @@ fn run_file(path: &Path, rows: &mut Vec<Row>) {
     let spec = path.to_string_lossy().to_string();
     for plan in hnnc::plan::build(&checked.model, &checked.sources, &spec).plans {
         let block = format!("{} on {}", plan.planner, plan.scenario);
-        let (bench, net) = label(&stem, &plan.planner);
+        let (bench, net) = label(&stem, &plan.planner, &plan.scenario);
         eprint!("{stem}: {block} ... ");
         let start = Instant::now();
         let row = match hnnc::sim::load_networks(&plan) {
@@ -342,18 +345,15 @@ fn render(rows: &[Row], peers: &Peers, done: bool) -> String {
     }
     let _ = writeln!(
         s,
-        "## Not run\n\n\
-         - VerticalCAS (9 networks, the previous advisory selects the network, the new advisory is\n  \
-         the argmax of its 9 outputs and sets the acceleration): not expressible in the language\n  \
-         today. A hierarchical planner has one behavior layer with at most one network\n  \
-         (`behavior NET(args) argmax {{ ... }}` or rules over states), and a mode block assigns\n  \
-         inputs with continuous expressions only; VerticalCAS needs two chained selections in one\n  \
-         step (the stored advisory picks the network, then that network's argmax picks the\n  \
-         advisory and the acceleration) and a discrete state update by the planner (planners\n  \
-         assign inputs only; `at` updates are at fixed scenario times and cannot read networks).\n  \
-         The continuous part fits exactly (`der h = -hdot; der hdot = acc; der tau = -1` with\n  \
-         acc held for 1 s reproduces the discrete update), so a behavior layer that can read a\n  \
-         discrete mode state and a mode-local argmax would be enough.\n\n\
+        "## VerticalCAS\n\n\
+         `vertical_cas.hnn` expresses the advisory-switched planner with the hierarchical\n\
+         construct: the previous advisory is a discrete state `adv` (`der adv = 0`), the behavior\n\
+         layer is the list of the nine networks indexed by `adv` (`behavior [vcas_coc, ...][adv](...)\n\
+         argmax {{ coc, ... }}`), and each mode (a new advisory) sets the acceleration with a\n\
+         conditional on compliance and sets `adv` for the next step. The discrete update of the\n\
+         benchmark is the exact solution of `der h = -hdot0; der hdot0 = acc; der tau = -1` with\n\
+         `acc` held for 1 s. No POLAR figures are in the peers data; the NMAC band is checked at\n\
+         every time (the benchmark checks at the steps).\n\n\
          ## Where hnnc is behind POLAR\n\n\
          Measured explanations are in `docs/performance.md`, section \"Peer benchmarks: where \
          hnnc is behind\".\n"
