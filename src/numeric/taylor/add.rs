@@ -18,9 +18,7 @@ impl TaylorModel {
     pub fn add(&self, other: &TaylorModel) -> Result<TaylorModel, TmError> {
         same_vars(self, other)?;
         let mut err = ErrorBound::default();
-        let mut raw = self.poly.terms.clone();
-        raw.extend_from_slice(&other.poly.terms);
-        let poly = Polynomial::from_unsorted(self.poly.nvars, raw, &mut err);
+        let poly = self.poly.merge_add(&other.poly.terms, &mut err);
         let order = self.order.min(other.order);
         let tm = TaylorModel { poly, rem: self.rem + other.rem + err.interval(), order };
         Ok(tm.retruncate())
@@ -42,9 +40,7 @@ impl TaylorModel {
         let (m, e) = super::polynomial::split(c);
         let mut err = ErrorBound::default();
         err.add(e);
-        let mut raw = self.poly.terms.clone();
-        raw.push((0, m));
-        let poly = Polynomial::from_unsorted(self.poly.nvars, raw, &mut err);
+        let poly = self.poly.merge_add(&[(0, m)], &mut err);
         TaylorModel { poly, rem: self.rem + err.interval(), order: self.order }
     }
 

@@ -25,18 +25,19 @@ impl Polynomial {
     /// `a_i z_i + b_i z_i^2` of each variable is bounded exactly (vertex included), all
     /// other terms by their monomial ranges. Sound under rounding.
     pub fn bound(&self) -> Interval {
-        let n = self.nvars;
-        let mut lin = vec![0.0f64; n];
-        let mut quad = vec![0.0f64; n];
+        // monomials only hold variables `< MAX_VARS`
+        let n = self.nvars.min(monomial::MAX_VARS);
+        let mut lin = [0.0f64; monomial::MAX_VARS];
+        let mut quad = [0.0f64; monomial::MAX_VARS];
         let mut acc = Interval::ZERO;
         for &(m, c) in &self.terms {
             let d = monomial::degree(m);
-            let single = (0..n).find(|&v| monomial::exponent(m, v) == d);
+            let single = if d == 1 || d == 2 { monomial::single_var(m).filter(|&v| v < n) } else { None };
             match (d, single) {
                 (0, _) => acc = acc + Interval::point(c),
                 (1, Some(v)) => lin[v] = c,
                 (2, Some(v)) => quad[v] = c,
-                _ => acc = acc + Interval::point(c) * monomial::range(m),
+                _ => acc = acc + monomial::term_range(c, m),
             }
         }
         for v in 0..n {
@@ -51,7 +52,7 @@ impl Polynomial {
     pub fn bound_naive(&self) -> Interval {
         let mut acc = Interval::ZERO;
         for &(m, c) in &self.terms {
-            acc = acc + Interval::point(c) * monomial::range(m);
+            acc = acc + monomial::term_range(c, m);
         }
         acc
     }

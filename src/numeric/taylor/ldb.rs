@@ -12,7 +12,7 @@
 //! lower bound of `min p`. All quantities are computed with outward rounding.
 
 use super::monomial;
-use super::polynomial::Polynomial;
+use super::polynomial::{ErrorBound, Polynomial};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_up, div_up, sub_up};
@@ -22,43 +22,69 @@ impl Polynomial {
     fn shifted(&self, dom: &[Interval]) -> Result<TaylorModel, TmError> {
         let n = self.nvars;
         let order = self.degree().max(1);
-        let max_e = order as usize;
+        // powers[v][e] models (c_v + r_v w_v)^e, for the exponents that occur
         let mut powers: Vec<Vec<TaylorModel>> = Vec::with_capacity(n);
         for (v, d) in dom.iter().enumerate() {
-            let c = d.mid();
-            let r = sub_up(d.hi(), c).max(sub_up(c, d.lo()));
-            let z = TaylorModel::variable(n, order, v)?.mul_scalar(r).add_interval(Interval::point(c));
+            let max_e = self.terms.iter().map(|&(m, _)| monomial::exponent(m, v) as usize).max().unwrap_or(0);
             let mut pw = vec![TaylorModel::constant(n, order, Interval::ONE)?];
-            for e in 1..=max_e {
-                pw.push(pw[e - 1].mul(&z)?);
+            if max_e > 0 {
+                let c = d.mid();
+                let r = sub_up(d.hi(), c).max(sub_up(c, d.lo()));
+                let z = TaylorModel::variable(n, order, v)?.mul_scalar(r).add_interval(Interval::point(c));
+                for e in 1..=max_e {
+                    pw.push(pw[e - 1].mul(&z)?);
+                }
             }
             powers.push(pw);
         }
-        let mut acc = TaylorModel::constant(n, order, Interval::ZERO)?;
+        // sum of the term models: equal monomials are summed in term order (as by
+        // repeated `add`), all at once
+        let mut raw = Vec::new();
+        let mut rem = Interval::ZERO;
         for &(m, coef) in &self.terms {
-            let mut t = TaylorModel::constant(n, order, Interval::point(coef))?;
+            // coef * pw[e_1] * pw[e_2] ...; the first product is a scalar multiple
+            let mut t: Option<TaylorModel> = None;
             for (v, pw) in powers.iter().enumerate() {
                 let e = monomial::exponent(m, v) as usize;
                 if e > 0 {
-                    t = t.mul(&pw[e])?;
+                    t = Some(match t {
+                        None => pw[e].mul_scalar(coef),
+                        Some(t) => t.mul(&pw[e])?,
+                    });
                 }
             }
-            acc = acc.add(&t)?;
+            let t = match t {
+                Some(t) => t,
+                None => TaylorModel::constant(n, order, Interval::point(coef))?,
+            };
+            raw.extend_from_slice(&t.poly.terms);
+            rem = rem + t.rem;
         }
-        Ok(acc)
+        let mut err = ErrorBound::default();
+        let poly = Polynomial::from_unsorted(n, raw, &mut err);
+        Ok(TaylorModel { poly, rem: rem + err.interval(), order }.retruncate())
     }
 
     /// A lower bound of the polynomial's minimum over `[-1, 1]^n` (see module docs).
-    fn ldb_lower(&self, iterations: usize) -> f64 {
+    /// `init` is a lower bound already known (e.g. `self.bound().lo()`).
+    fn ldb_lower(&self, iterations: usize, init: f64) -> f64 {
         let n = self.nvars;
-        let mut best = self.bound().lo();
+        let mut best = init;
         let mut dom = vec![Interval::UNIT; n];
-        for _ in 0..iterations {
-            let Ok(q) = self.shifted(&dom) else { return best };
+        for it in 0..iterations {
+            // on the whole domain (c = 0, r = 1) the re-expansion is `self` exactly
+            let shifted;
+            let (q_terms, q_rem) = if it == 0 {
+                (&self.terms, Interval::ZERO)
+            } else {
+                let Ok(q) = self.shifted(&dom) else { return best };
+                shifted = q;
+                (&shifted.poly.terms, shifted.rem)
+            };
             let mut lin = vec![0.0f64; n];
-            let mut rest = Vec::with_capacity(q.poly.terms.len());
+            let mut rest = Vec::with_capacity(q_terms.len());
             let mut q0 = Interval::ZERO;
-            for &(m, c) in &q.poly.terms {
+            for &(m, c) in q_terms {
                 match monomial::degree(m) {
                     0 => q0 = Interval::point(c),
                     1 => {
@@ -72,13 +98,13 @@ impl Polynomial {
             let h = Polynomial { nvars: n, terms: rest }.bound();
             let abs_sum = lin.iter().fold(Interval::ZERO, |acc, a| acc + Interval::point(a.abs()));
             let lmin = q0 - abs_sum;
-            let lower = lmin + Interval::point(h.lo()) + Interval::point(q.rem.lo());
+            let lower = lmin + Interval::point(h.lo()) + Interval::point(q_rem.lo());
             best = best.max(lower.lo());
             // u: value of p at the vertex of `dom` minimising the linear part
             let vertex: Vec<Interval> =
                 dom.iter().zip(&lin).map(|(d, a)| Interval::point(if *a > 0.0 { d.lo() } else { d.hi() })).collect();
             let u = self.eval_interval(&vertex).hi();
-            let slack = sub_up(sub_up(sub_up(u, lmin.lo()), h.lo()), q.rem.lo());
+            let slack = sub_up(sub_up(sub_up(u, lmin.lo()), h.lo()), q_rem.lo());
             if !slack.is_finite() || slack < 0.0 {
                 return best;
             }
@@ -120,10 +146,10 @@ impl Polynomial {
         if self.degree() <= 1 || iterations == 0 {
             return self.bound(); // exact up to rounding for affine polynomials
         }
-        let lo = self.ldb_lower(iterations);
-        let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
-        let hi = -neg.ldb_lower(iterations);
         let b = self.bound();
+        let lo = self.ldb_lower(iterations, b.lo());
+        let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
+        let hi = -neg.ldb_lower(iterations, neg.bound().lo());
         Interval::from_bounds(lo, hi).intersect(b).unwrap_or(b)
     }
 }

@@ -197,7 +197,7 @@ impl TaylorModel {
         let mut terms = Vec::with_capacity(self.poly.terms.len());
         for &(m, c) in &self.poly.terms {
             if m != 0 && c.abs() <= cutoff {
-                swept = swept + Interval::point(c) * monomial::range(m);
+                swept = swept + monomial::term_range(c, m);
             } else {
                 terms.push((m, c));
             }

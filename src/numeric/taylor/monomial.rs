@@ -36,12 +36,43 @@ pub(crate) fn without(m: Mono, var: usize) -> Mono {
     m - (e << (8 * var)) - (e << DEGREE_SHIFT)
 }
 
+/// The variable `v` if `m` is a positive power of `z_v` alone.
+pub(crate) fn single_var(m: Mono) -> Option<usize> {
+    let exps = m & ((1u128 << DEGREE_SHIFT) - 1);
+    if exps == 0 {
+        return None;
+    }
+    let v = (exps.trailing_zeros() / 8) as usize;
+    (exps >> (8 * v) == degree(m) as u128).then_some(v)
+}
+
 /// Exact range of the monomial over `[-1, 1]^n`.
 pub(crate) fn range(m: Mono) -> Interval {
     if m == 0 {
         return Interval::ONE;
     }
     let exps = m & ((1u128 << DEGREE_SHIFT) - 1);
-    let all_even = (0..MAX_VARS).all(|v| ((exps >> (8 * v)) & 1) == 0);
+    // the lowest bit of every exponent byte
+    let odd_bits = (0..MAX_VARS).fold(0u128, |acc, v| acc | (1u128 << (8 * v)));
+    let all_even = exps & odd_bits == 0;
     if all_even { Interval::from_bounds(0.0, 1.0) } else { Interval::UNIT }
+}
+
+/// Encloses `c * m(z)` over `[-1, 1]^n`: exactly `Interval::point(c) * range(m)` (the
+/// products with `0` and `+-1` are exact).
+pub(crate) fn term_range(c: f64, m: Mono) -> Interval {
+    if !c.is_finite() {
+        return Interval::point(c) * range(m);
+    }
+    if m == 0 {
+        return Interval::point(c);
+    }
+    let exps = m & ((1u128 << DEGREE_SHIFT) - 1);
+    let odd_bits = (0..MAX_VARS).fold(0u128, |acc, v| acc | (1u128 << (8 * v)));
+    if exps & odd_bits == 0 {
+        // range [0, 1]
+        if c >= 0.0 { Interval::from_bounds(0.0, c) } else { Interval::from_bounds(c, 0.0) }
+    } else {
+        Interval::from_bounds(-c.abs(), c.abs())
+    }
 }

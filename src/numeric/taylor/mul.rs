@@ -4,7 +4,35 @@ use super::monomial::{self, Mono};
 use super::polynomial::{ErrorBound, Polynomial, mul_err, split};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
-use crate::numeric::rounding::{add_up, mul_up};
+use crate::numeric::rounding::{add_up, mul_up, two_sum};
+use std::cell::RefCell;
+
+/// Empty slot of the product hash table.
+const EMPTY: u32 = u32::MAX;
+
+thread_local! {
+    /// Reused slot table of [`TaylorModel::mul`] (contents never outlive one call).
+    static SLOTS: RefCell<Vec<u32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Slot of `m` in a table of `2^bits` slots (Fibonacci hashing of the folded key).
+fn slot(m: Mono, bits: u32) -> usize {
+    let x = (m as u64) ^ ((m >> 64) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    (x.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
+}
+
+/// `binom(n + k, k)` (the number of monomials of degree `<= k` in `n` variables), or
+/// `cap` if that is smaller.
+fn monomial_count(n: usize, k: u32, cap: usize) -> usize {
+    let mut c: u128 = 1;
+    for i in 1..=k as u128 {
+        c = c * (n as u128 + i) / i;
+        if c >= cap as u128 {
+            return cap;
+        }
+    }
+    c as usize
+}
 
 impl TaylorModel {
     /// Models `f * g` for every `f` modelled by `self` and `g` by `other`: terms above
@@ -16,6 +44,7 @@ impl TaylorModel {
         }
         let order = self.order.min(other.order);
         let mut err = ErrorBound::default();
+        let p = &self.poly.terms;
         let q = &other.poly.terms;
         // suffix_abs[i] >= sum_{k >= i} |c_k| of `other` (rounded up); terms are graded, so
         // for a fixed left term all right terms from some index on exceed the order.
@@ -24,22 +53,65 @@ impl TaylorModel {
             suffix_abs[i] = add_up(suffix_abs[i + 1], q[i].1.abs());
         }
         let mut high_mag = 0.0f64;
-        let mut raw: Vec<(Mono, f64)> = Vec::with_capacity(self.poly.terms.len() * q.len());
-        for &(m1, c1) in &self.poly.terms {
+        let mut cuts = Vec::with_capacity(p.len());
+        let mut products = 0usize;
+        for &(m1, c1) in p {
             let d1 = monomial::degree(m1);
             let cut = q.partition_point(|t| d1 + monomial::degree(t.0) <= order);
-            for &(m2, c2) in &q[..cut] {
-                let (p, e) = mul_err(c1, c2);
-                err.add(e);
-                raw.push((m1 + m2, p));
-            }
+            cuts.push(cut);
+            products += cut;
             // |c1 c2 monomial| <= |c1| |c2| on the domain
             high_mag = add_up(high_mag, mul_up(c1.abs(), suffix_abs[cut]));
         }
+        // Products with the same monomial are summed in the order of (left, right) term
+        // index, every summation error going to `err` (as in `Polynomial::from_unsorted`).
+        let distinct = monomial_count(self.poly.nvars, order, products);
+        let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(distinct);
+        if products > 0 {
+            let bits = (2 * distinct).next_power_of_two().trailing_zeros().max(4);
+            let mask = (1usize << bits) - 1;
+            SLOTS.with(|cell| {
+                let mut slots = cell.borrow_mut();
+                slots.clear();
+                slots.resize(1 << bits, EMPTY);
+                for (&(m1, c1), &cut) in p.iter().zip(&cuts) {
+                    for &(m2, c2) in &q[..cut] {
+                        let (prod, e) = mul_err(c1, c2);
+                        err.add(e);
+                        let m = m1 + m2;
+                        let mut h = slot(m, bits);
+                        loop {
+                            let s = slots[h];
+                            if s == EMPTY {
+                                slots[h] = terms.len() as u32;
+                                terms.push((m, prod));
+                                break;
+                            }
+                            let t = &mut terms[s as usize];
+                            if t.0 == m {
+                                let (sum, se) = two_sum(t.1, prod);
+                                if sum.is_finite() {
+                                    err.add(se);
+                                    t.1 = sum;
+                                } else {
+                                    err.add(f64::INFINITY);
+                                    t.1 = 0.0;
+                                }
+                                break;
+                            }
+                            h = (h + 1) & mask;
+                        }
+                    }
+                }
+            });
+        }
+        // keys are distinct: the unstable sort is deterministic
+        terms.sort_unstable_by_key(|t| t.0);
+        let poly = Polynomial::from_sorted_unique(self.poly.nvars, terms, &mut err);
         let high = Interval::from_bounds(-high_mag, high_mag);
-        let poly = Polynomial::from_unsorted(self.poly.nvars, raw, &mut err);
-        let bp = self.poly_bound();
-        let bq = other.poly_bound();
+        // `B(q) I` vanishes for `I = 0` (and `0 * inf` counts as 0): skip the bound then
+        let bp = if other.rem == Interval::ZERO { Interval::ZERO } else { self.poly_bound() };
+        let bq = if self.rem == Interval::ZERO { Interval::ZERO } else { other.poly_bound() };
         let rem = bp * other.rem + bq * self.rem + self.rem * other.rem + high + err.interval();
         Ok(TaylorModel { poly, rem, order })
     }
@@ -51,7 +123,9 @@ impl TaylorModel {
         let mut err = ErrorBound::default();
         let poly = self.poly.scale(m, &mut err);
         let dev = c - Interval::point(m);
-        let rem = self.poly_bound() * dev + self.rem * c + err.interval();
+        // `B(p) (c - mid)` vanishes for a point `c` (and `0 * inf` counts as 0)
+        let bp = if dev == Interval::ZERO { Interval::ZERO } else { self.poly_bound() };
+        let rem = bp * dev + self.rem * c + err.interval();
         TaylorModel { poly, rem, order: self.order }
     }
 

@@ -21,7 +21,10 @@ pub(crate) struct ErrorBound(pub(crate) f64);
 impl ErrorBound {
     /// Adds `e >= 0`, rounding up.
     pub(crate) fn add(&mut self, e: f64) {
-        self.0 = add_up(self.0, e.abs());
+        // adding an exact zero leaves the bound unchanged (also when it is infinite)
+        if e != 0.0 {
+            self.0 = add_up(self.0, e.abs());
+        }
     }
 
     /// The symmetric interval `[-E, E]`.
@@ -149,7 +152,7 @@ impl Polynomial {
     /// sums them, adding every summation error to `err`. Non-finite coefficients are
     /// dropped and accounted as an infinite error.
     pub(crate) fn from_unsorted(nvars: usize, mut raw: Vec<(Mono, f64)>, err: &mut ErrorBound) -> Polynomial {
-        raw.sort_unstable_by_key(|t| t.0);
+        raw.sort_by_key(|t| t.0);
         let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(raw.len());
         for (m, c) in raw {
             match terms.last_mut() {
@@ -176,11 +179,58 @@ impl Polynomial {
         Polynomial { nvars, terms }
     }
 
+    /// Builds a polynomial from terms sorted by strictly increasing monomial; drops zero
+    /// coefficients, and non-finite ones accounted as an infinite error in `err`.
+    pub(crate) fn from_sorted_unique(nvars: usize, mut terms: Vec<(Mono, f64)>, err: &mut ErrorBound) -> Polynomial {
+        debug_assert!(terms.windows(2).all(|w| w[0].0 < w[1].0));
+        terms.retain(|t| {
+            if !t.1.is_finite() {
+                err.add(f64::INFINITY);
+                return false;
+            }
+            t.1 != 0.0
+        });
+        Polynomial { nvars, terms }
+    }
+
+    /// `self + other` by a linear merge of the sorted term lists; coefficients of equal
+    /// monomials are summed with their rounding errors in `err` (as in
+    /// [`Polynomial::from_unsorted`]).
+    pub(crate) fn merge_add(&self, other: &[(Mono, f64)], err: &mut ErrorBound) -> Polynomial {
+        let (a, b) = (&self.terms, other);
+        let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(a.len() + b.len());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() && j < b.len() {
+            let (ma, ca) = a[i];
+            let (mb, cb) = b[j];
+            if ma < mb {
+                terms.push((ma, ca));
+                i += 1;
+            } else if mb < ma {
+                terms.push((mb, cb));
+                j += 1;
+            } else {
+                let (s, e) = crate::numeric::rounding::two_sum(ca, cb);
+                if s.is_finite() {
+                    err.add(e);
+                    terms.push((ma, s));
+                } else {
+                    err.add(f64::INFINITY);
+                }
+                i += 1;
+                j += 1;
+            }
+        }
+        terms.extend_from_slice(&a[i..]);
+        terms.extend_from_slice(&b[j..]);
+        Polynomial::from_sorted_unique(self.nvars, terms, err)
+    }
+
     /// Encloses the sum of the terms of degree `> order` over the domain.
     pub(crate) fn high_part_bound(&self, order: u32) -> Interval {
         let mut acc = Interval::ZERO;
         for &(m, c) in self.terms.iter().filter(|t| monomial::degree(t.0) > order) {
-            acc = acc + Interval::point(c) * monomial::range(m);
+            acc = acc + monomial::term_range(c, m);
         }
         acc
     }
