@@ -8,6 +8,7 @@ use super::lower::{Eval, saturate};
 use super::sets::{box_may_meet, may_meet, surely_inside, time_piece};
 use super::{Ctx, Why};
 use crate::check::model::{BehaviorSource, Control, Selection, Trigger, switch_pick};
+use crate::numeric::taylor::shrink_wrap;
 use crate::numeric::{Input, Interval, TaylorModel, flowpipe_until};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
@@ -214,7 +215,10 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         if let Some(h) = hull {
             track.boxes.push((k, h));
         }
-        step.going.push(Live { x: fp.end, branch, track });
+        // Shrink wrapping: the end's interval remainders become a slightly larger domain of
+        // its polynomials, so the next steps carry them with their dependencies.
+        let x = shrink_wrap(&fp.end).unwrap_or(fp.end);
+        step.going.push(Live { x, branch, track });
     }
     Ok(step)
 }

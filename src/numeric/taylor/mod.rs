@@ -19,12 +19,14 @@ mod model;
 mod monomial;
 mod mul;
 mod polynomial;
+mod shrink;
 mod substitute;
 mod univariate;
 
 pub use model::TaylorModel;
 pub use monomial::MAX_VARS;
 pub use polynomial::Polynomial;
+pub use shrink::shrink_wrap;
 pub use univariate::Univariate;
 
 use crate::numeric::interval::{DivByZero, DomainError};
