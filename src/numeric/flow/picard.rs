@@ -76,7 +76,10 @@ impl StepProblem<'_> {
                 verified = true;
                 break;
             }
-            j = j.iter().zip(&img).map(|(a, b)| inflate(a.hull(*b))).collect();
+            // Inflate only the states whose image escapes: inflating the verified ones too
+            // keeps the ratio of a coupled pair (x1's image growing with x3's remainder)
+            // fixed, and the guess never catches up.
+            j = j.iter().zip(&img).map(|(a, b)| if a.encloses(*b) { *a } else { inflate(a.hull(*b)) }).collect();
         }
         if !verified {
             return Ok(StepOutcome::Failed);
