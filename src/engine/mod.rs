@@ -315,7 +315,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     let lp = Loop::new(&with_margin(plan), nets).ok();
     let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|b| [b.lo, b.hi]).collect();
     if let Some(lp) = &lp
-        && let Some(c) = falsify_loop(lp, &initial, Budget { samples, ..Budget::default() })
+        && let Some(c) = falsify_loop(lp, &initial, Budget { samples, deadline, ..Budget::default() })
     {
         result.verdict = Verdict::Unsafe;
         result.reason = format!(
@@ -345,7 +345,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     };
     let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
         let cell: Vec<[f64; 2]> = origin.iter().map(|b| [b.lo(), b.hi()]).collect();
-        let budget = Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1 };
+        let budget = Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1, deadline };
         lp.as_ref().and_then(|lp| falsify_loop(lp, &cell, budget))
     };
     let ctx = Ctx {
@@ -416,7 +416,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             && let Some(lp) = &lp
         {
             let origin: Vec<[f64; 2]> = stuck.cell.origin.iter().map(|b| [b.lo(), b.hi()]).collect();
-            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: 60, seed: 1 };
+            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: 60, seed: 1, deadline };
             if let Some(c) = falsify_loop(lp, &origin, budget) {
                 result.verdict = Verdict::Unsafe;
                 result.reason = format!(

@@ -18,12 +18,18 @@ pub struct Budget {
     /// Coordinate-descent iterations per start.
     pub local_steps: usize,
     pub seed: u64,
+    /// The search gives up (no counterexample) at this instant, checked per batch.
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for Budget {
     fn default() -> Budget {
-        Budget { samples: 1024, starts: 4, local_steps: 40, seed: 0 }
+        Budget { samples: 1024, starts: 4, local_steps: 40, seed: 0, deadline: None }
     }
+}
+
+fn past(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
 }
 
 /// A trajectory that enters an unsafe set (or misses a reach target), confirmed by plain
@@ -71,6 +77,9 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
     let mut best: Vec<(f64, u64, Vec<f64>)> = Vec::new();
     let mut first = 0u64;
     while first < budget.samples {
+        if past(budget.deadline) {
+            return None;
+        }
         let n = ((budget.samples - first) as usize).min(LANES);
         for l in 0..n {
             sampler.point(first + l as u64, &mut starts[l * dim..(l + 1) * dim]);
@@ -100,6 +109,9 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
         let (mut x, mut mx) = (p0, m0);
         let mut step: Vec<f64> = (0..dim).map(|j| 0.25 * (bounds[j].1 - bounds[j].0)).collect();
         for _ in 0..budget.local_steps {
+            if past(budget.deadline) {
+                return None;
+            }
             // Every neighbour x +- step_j e_j, in batches of LANES.
             let cands: Vec<Vec<f64>> = free
                 .iter()

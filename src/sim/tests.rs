@@ -242,10 +242,10 @@ verify P on Good {{}}
     assert!((frac - 0.01).abs() < 0.001, "{frac}");
     let cell = [[0.0, 1.0], [0.0, 1.0]];
     // With 12 samples, sampling alone (no local search) misses it for this seed...
-    let budget = Budget { samples: 12, starts: 3, local_steps: 0, seed: 9 };
+    let budget = Budget { samples: 12, starts: 3, local_steps: 0, seed: 9, deadline: None };
     assert_eq!(falsify(&ps[0], &nets, &cell, budget), None);
     // ... and the local search finds it.
-    let budget = Budget { samples: 12, starts: 3, local_steps: 60, seed: 9 };
+    let budget = Budget { samples: 12, starts: 3, local_steps: 60, seed: 9, deadline: None };
     let c = falsify(&ps[0], &nets, &cell, budget).expect("a counterexample");
     assert_eq!(c.unsafe_set, "spot");
     assert!((0.6..=0.6125).contains(&c.initial[1]) && c.initial[0] >= 0.2 - 1e-9, "{:?}", c.initial);
@@ -258,7 +258,7 @@ verify P on Good {{}}
     let json = serde_json::to_value(&c).unwrap();
     assert!(json.get("unsafe").is_some() && json.get("at").is_some() && json.get("params").is_none());
     // The safe scenario: nothing, even with a large budget.
-    let safe = Budget { samples: 2000, starts: 8, local_steps: 60, seed: 9 };
+    let safe = Budget { samples: 2000, starts: 8, local_steps: 60, seed: 9, deadline: None };
     assert_eq!(falsify(&ps[1], &nets, &cell, safe), None);
 }
 
