@@ -136,14 +136,48 @@ proptest! {
     }
 }
 
+/// A point state leaves a variable unused: the rows that depend on the others take their
+/// remainders into it, and every point is still a value of the wrapped models.
+#[test]
+fn unused_variables_take_remainders() {
+    let d = 3;
+    // x0 = z0 + 0.1 z1, x1 = 0.5 z0 - z1 + 0.02 z0^2, x2 = 2 x0 (no own variable; z2 unused)
+    let rows: Vec<Vec<(Vec<u32>, f64)>> = vec![
+        vec![(vec![1, 0, 0], 1.0), (vec![0, 1, 0], 0.1)],
+        vec![(vec![1, 0, 0], 0.5), (vec![0, 1, 0], -1.0), (vec![2, 0, 0], 0.02)],
+        vec![(vec![0, 0, 0], 3.0), (vec![1, 0, 0], 2.0), (vec![0, 1, 0], 0.2)],
+    ];
+    let rad = [1e-3, 2e-3, 5e-3];
+    let models: Vec<TaylorModel> = rows
+        .iter()
+        .zip(rad)
+        .map(|(t, r)| TaylorModel::from_terms(d, 3, t).unwrap().with_remainder(Interval::new(-r, r).unwrap()))
+        .collect();
+    let wrapped = shrink_wrap(&models).expect("wrapped");
+    for w in &wrapped {
+        assert!(w.remainder().mag() < 1e-12, "a remainder was left: {:?}", w.remainder());
+    }
+    for corner in 0..64 {
+        let z: Vec<f64> = (0..2).map(|k| if (corner >> k) & 1 == 1 { 1.0 } else { -1.0 }).chain([0.0]).collect();
+        let j: Vec<f64> = (0..3).map(|k| if (corner >> (k + 2)) & 1 == 1 { rad[k] } else { -rad[k] }).collect();
+        let target: Vec<f64> = eval(&models, &z).iter().zip(&j).map(|(a, b)| a + b).collect();
+        let w = newton(&wrapped, &target, &z).expect("Newton converges");
+        assert!(w.iter().all(|v| v.abs() <= 1.0 + 1e-9), "preimage {w:?} outside the domain (z = {z:?}, j = {j:?})");
+    }
+}
+
 #[test]
 fn zero_remainders_and_singular_parts_are_left_alone() {
     let exact =
         TaylorModel::from_box(&[Interval::new(0.0, 1.0).unwrap(), Interval::new(2.0, 3.0).unwrap()], 3).unwrap();
     assert!(shrink_wrap(&exact).is_none());
-    // x1 does not depend on z: the linear part is singular.
-    let degenerate = TaylorModel::from_box(&[Interval::new(0.0, 1.0).unwrap(), Interval::point(2.0)], 3).unwrap();
-    let with_rem: Vec<TaylorModel> =
-        degenerate.iter().map(|m| m.with_remainder(Interval::new(-1e-3, 1e-3).unwrap())).collect();
-    assert!(shrink_wrap(&with_rem).is_none());
+    let dependent: Vec<TaylorModel> = (0..3)
+        .map(|_| {
+            TaylorModel::from_terms(3, 3, &[(vec![1, 1, 0], 1.0)])
+                .unwrap()
+                .with_remainder(Interval::new(-1e-3, 1e-3).unwrap())
+        })
+        .collect();
+    // No linear part at all and only one free variable for three rows: declined.
+    assert!(shrink_wrap(&dependent).is_none());
 }

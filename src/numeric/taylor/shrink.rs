@@ -21,9 +21,11 @@ use super::TaylorModel;
 use crate::numeric::Interval;
 use crate::numeric::rounding::add_up;
 
-/// Largest domain inflation accepted: a larger one means the remainder is not small next
-/// to the linear part, and the caller keeps the interval remainder.
-const MAX_INFLATION: f64 = 0.25;
+/// Largest domain inflation `r` (of `q = 1 + r`) tried: the proof itself rejects an
+/// inflation too large for the polynomials' curvature, so this only bounds the search
+/// (measured: 0.25 declined the ACC and unicycle loops' wraps after a few steps, and their
+/// remainders then grew 3-7 times per step).
+const MAX_INFLATION: f64 = 4.0;
 /// Attempts at a radius that the enclosure maps into itself.
 const ATTEMPTS: usize = 8;
 
@@ -39,6 +41,82 @@ pub fn shrink_wrap(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
     }
     if x.iter().all(|m| m.remainder() == Interval::ZERO) {
         return None;
+    }
+    match with_free_variables(x) {
+        Some(y) => Some(inflate(&y).unwrap_or(y)),
+        None => inflate(x),
+    }
+}
+
+/// Variables that no model uses (the cell's point states) carry remainders: each row
+/// whose linear part depends on the others (no pivot in Gaussian elimination) gets one
+/// free variable `u`, and `p + J` becomes `p + mid(J) + rad(J) u` (the set is the same or
+/// larger; the models are then set-valued over the domain, as the engine reads them).
+/// `None` when no variable is free or the rank is too low for them.
+fn with_free_variables(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
+    let d = x.len();
+    let terms: Vec<Vec<(Vec<u32>, f64)>> = x.iter().map(|m| m.poly().terms().collect()).collect();
+    let used: Vec<bool> =
+        (0..d).map(|k| terms.iter().flatten().any(|(e, _)| e.get(k).is_some_and(|p| *p > 0))).collect();
+    let free: Vec<usize> = (0..d).filter(|&k| !used[k]).collect();
+    if free.is_empty() {
+        return None;
+    }
+    // Pivot rows of the used columns (partial pivoting); the others get the free variables.
+    let mut a = linear_part(&terms, d);
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut pivots: Vec<usize> = Vec::new();
+    for col in (0..d).filter(|&k| used[k]) {
+        let best = (0..d)
+            .filter(|r| !pivots.contains(r))
+            .max_by(|&p, &q| a[p * d + col].abs().total_cmp(&a[q * d + col].abs()));
+        let Some(row) = best.filter(|&r| a[r * d + col].abs() > 1e-12 * scale) else { continue };
+        pivots.push(row);
+        for r in (0..d).filter(|r| !pivots.contains(r)) {
+            let f = a[r * d + col] / a[row * d + col];
+            for k in 0..d {
+                a[r * d + k] -= f * a[row * d + k];
+            }
+        }
+    }
+    let others: Vec<usize> = (0..d).filter(|r| !pivots.contains(r)).collect();
+    if others.len() > free.len() {
+        return None;
+    }
+    // A row `r` without a pivot has a linear part `L_r A_S` of the pivot rows' `A_S`, so
+    // the pivot rows' remainders reach it through `L_r`: its free variable needs the
+    // radius `|J_r| + |L_r| |J_S|` for the wrap to absorb both.
+    let a = linear_part(&terms, d);
+    let cols: Vec<usize> = (0..d).filter(|&k| used[k]).collect();
+    let m = pivots.len();
+    let a_s: Vec<f64> =
+        pivots.iter().flat_map(|&p| cols.iter().map(move |&c| (p, c))).map(|(p, c)| a[p * d + c]).collect();
+    let inv = if m == 0 { Vec::new() } else { inverse(&a_s, m)? };
+    let mut out = x.to_vec();
+    for (&r, &u) in others.iter().zip(&free) {
+        let j = x[r].remainder();
+        let mid = j.mid();
+        let mut rad = (j - Interval::point(mid)).mag();
+        for (pi, &p) in pivots.iter().enumerate() {
+            let l: f64 = (0..m).map(|k| a[r * d + cols[k]] * inv[k * m + pi]).sum();
+            rad = add_up(rad, l.abs() * x[p].remainder().mag() * 1.01);
+        }
+        let row_scale = terms[r].iter().fold(1.0f64, |acc, (_, c)| acc.max(c.abs()));
+        // A positive radius keeps the linear part invertible when the remainders are exact.
+        let rad = rad.max(1e-12 * row_scale);
+        let mut e = vec![0; d];
+        e[u] = 1;
+        let shift = TaylorModel::from_terms(d, x[r].order(), &[(vec![0; d], mid), (e, rad)]).ok()?;
+        out[r] = x[r].with_remainder(Interval::ZERO).add(&shift).ok()?;
+    }
+    Some(out)
+}
+
+/// The square case of [`shrink_wrap`]: every variable used, the linear part invertible.
+fn inflate(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
+    let d = x.len();
+    if x.iter().all(|m| m.remainder() == Interval::ZERO) {
+        return Some(x.to_vec());
     }
     let terms: Vec<Vec<(Vec<u32>, f64)>> = x.iter().map(|m| m.poly().terms().collect()).collect();
     let a = linear_part(&terms, d);
