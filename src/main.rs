@@ -117,6 +117,7 @@ fn format(f: FormatArg) -> Format {
 }
 
 fn main() -> ExitCode {
+    driver::quiet_on_closed_output();
     match Cli::parse().command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),

@@ -283,3 +283,23 @@ fn verify_with_a_missing_network_file_exits_2() {
     assert!(!report.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_closed_standard_output_ends_quietly() {
+    // The reader goes away before hnnc prints its table: no panic message, exit 141 (or 0
+    // if everything fit into the pipe before it closed).
+    for _ in 0..3 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hnnc"))
+            .args(["verify", "specs/examples/cart.hnn", "--quiet"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn hnnc");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+        assert!(matches!(out.status.code(), Some(141) | Some(0)), "{:?} {err}", out.status);
+    }
+}

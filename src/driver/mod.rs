@@ -42,6 +42,25 @@ fn print_diagnostics(checked: &Checked, format: Format, json_to_stderr: bool) {
 }
 
 /// `hnnc check SPEC`: diagnostics only.
+/// Exit code when standard output was closed by the reader (`hnnc verify x | head`), as a
+/// process killed by SIGPIPE reports it.
+pub const CLOSED_OUTPUT: i32 = 141;
+
+/// Makes a closed standard output end the program quietly with [`CLOSED_OUTPUT`] instead
+/// of a panic message (Rust ignores SIGPIPE, so printing to a closed pipe panics).
+pub fn quiet_on_closed_output() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg =
+            payload.downcast_ref::<String>().map(String::as_str).or_else(|| payload.downcast_ref::<&str>().copied());
+        if msg.is_some_and(|m| m.starts_with("failed printing to std") && m.contains("Broken pipe")) {
+            std::process::exit(CLOSED_OUTPUT);
+        }
+        default(info)
+    }));
+}
+
 pub fn check(spec: &Path, format: Format) -> ExitCode {
     let checked = run_check(spec);
     print_diagnostics(&checked, format, false);
