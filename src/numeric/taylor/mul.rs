@@ -4,7 +4,7 @@ use super::monomial::{self, Mono};
 use super::polynomial::{ErrorBound, Polynomial, mul_err, split};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
-use crate::numeric::rounding::{add_up, mul_up, two_sum};
+use crate::numeric::rounding::{add_up, mul_up};
 use std::cell::RefCell;
 
 /// Empty slot of the product hash table.
@@ -89,14 +89,7 @@ impl TaylorModel {
                             }
                             let t = &mut terms[s as usize];
                             if t.0 == m {
-                                let (sum, se) = two_sum(t.1, prod);
-                                if sum.is_finite() {
-                                    err.add(se);
-                                    t.1 = sum;
-                                } else {
-                                    err.add(f64::INFINITY);
-                                    t.1 = 0.0;
-                                }
+                                t.1 = err.sum(t.1, prod);
                                 break;
                             }
                             h = (h + 1) & mask;

@@ -27,6 +27,19 @@ impl ErrorBound {
         }
     }
 
+    /// `a + b` rounded to nearest with its exact error added; a sum that overflows is an
+    /// infinite error and the value 0.
+    pub(crate) fn sum(&mut self, a: f64, b: f64) -> f64 {
+        let (s, e) = crate::numeric::rounding::two_sum(a, b);
+        if s.is_finite() {
+            self.add(e);
+            s
+        } else {
+            self.add(f64::INFINITY);
+            0.0
+        }
+    }
+
     /// The symmetric interval `[-E, E]`.
     pub(crate) fn interval(self) -> Interval {
         Interval::from_bounds(-self.0, self.0)
@@ -156,27 +169,11 @@ impl Polynomial {
         let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(raw.len());
         for (m, c) in raw {
             match terms.last_mut() {
-                Some(last) if last.0 == m => {
-                    let (s, e) = crate::numeric::rounding::two_sum(last.1, c);
-                    if s.is_finite() {
-                        err.add(e);
-                        last.1 = s;
-                    } else {
-                        err.add(f64::INFINITY);
-                        last.1 = 0.0;
-                    }
-                }
+                Some(last) if last.0 == m => last.1 = err.sum(last.1, c),
                 _ => terms.push((m, c)),
             }
         }
-        terms.retain(|t| {
-            if !t.1.is_finite() {
-                err.add(f64::INFINITY);
-                return false;
-            }
-            t.1 != 0.0
-        });
-        Polynomial { nvars, terms }
+        Polynomial::from_sorted_unique(nvars, terms, err)
     }
 
     /// Builds a polynomial from terms sorted by strictly increasing monomial; drops zero
@@ -210,13 +207,7 @@ impl Polynomial {
                 terms.push((mb, cb));
                 j += 1;
             } else {
-                let (s, e) = crate::numeric::rounding::two_sum(ca, cb);
-                if s.is_finite() {
-                    err.add(e);
-                    terms.push((ma, s));
-                } else {
-                    err.add(f64::INFINITY);
-                }
+                terms.push((ma, err.sum(ca, cb)));
                 i += 1;
                 j += 1;
             }
