@@ -7,7 +7,7 @@
 use super::lower::{Eval, saturate};
 use super::sets::{box_may_meet, may_meet, surely_inside, time_piece};
 use super::{Ctx, Why};
-use crate::check::model::{BehaviorSource, Control, Selection, Trigger, switch_pick};
+use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
 use crate::numeric::{Input, Interval, TaylorModel, flowpipe_until};
 
@@ -185,7 +185,8 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
         track.branch = branch.clone();
         // A reset makes the step's start a jump: the state before it is reachable at the
         // step's time too (for step 0 no earlier box holds it).
-        let mut hull: Option<Vec<Interval>> = has_reset(ctx, m).then(|| x.iter().map(TaylorModel::bound).collect());
+        let resets = law(ctx, m).is_ok_and(|(_, r)| !r.is_empty());
+        let mut hull: Option<Vec<Interval>> = resets.then(|| x.iter().map(TaylorModel::bound).collect());
         for seg in &fp.segments {
             for target in &ctx.targets {
                 if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
@@ -311,11 +312,16 @@ fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why>
     Ok(out)
 }
 
-/// Whether the planner (in mode `m`) resets a discrete state.
-fn has_reset(ctx: &Ctx<'_>, m: Option<usize>) -> bool {
-    match &ctx.plan.controller.control {
-        Control::Single { reset, .. } => !reset.is_empty(),
-        Control::Hierarchical { modes, .. } => m.and_then(|m| modes.get(m)).is_some_and(|md| !md.reset.is_empty()),
+/// The planner's law in mode `m` (or the single planner's): its input assignments and its
+/// resets of discrete states.
+fn law<'p>(ctx: &Ctx<'p>, m: Option<usize>) -> Result<(&'p [Assignment], &'p [Reset]), Why> {
+    match (&ctx.plan.controller.control, m) {
+        (Control::Single { assign, reset }, _) => Ok((assign, reset)),
+        (Control::Hierarchical { modes, .. }, Some(m)) => {
+            let mode = modes.get(m).ok_or_else(|| Why::Expression(format!("mode {m} is out of range")))?;
+            Ok((&mode.assign, &mode.reset))
+        }
+        (Control::Hierarchical { .. }, None) => Err(Why::Expression("no mode selected".into())),
     }
 }
 
@@ -327,14 +333,7 @@ fn control_inputs(
     x: &[TaylorModel],
     m: Option<usize>,
 ) -> Result<(Vec<Input>, Vec<TaylorModel>), Why> {
-    let (assign, reset) = match (&ctx.plan.controller.control, m) {
-        (Control::Single { assign, reset }, _) => (assign, reset),
-        (Control::Hierarchical { modes, .. }, Some(m)) => {
-            let mode = modes.get(m).ok_or_else(|| Why::Expression(format!("mode {m} is out of range")))?;
-            (&mode.assign, &mode.reset)
-        }
-        (Control::Hierarchical { .. }, None) => return Err(Why::Expression("no mode selected".into())),
-    };
+    let (assign, reset) = law(ctx, m)?;
     let mut start = x.to_vec();
     for r in reset {
         let v = eval.eval(&r.value)?;
