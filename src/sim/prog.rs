@@ -279,7 +279,11 @@ impl Prog {
                 Op::Powi { dst, a, e } => {
                     let (lo, hi) = regs.split_at_mut(*dst);
                     let (x, d) = (&lo[*a], &mut hi[0]);
-                    (0..LANES).for_each(|l| d[l] = x[l].powi(*e));
+                    match *e {
+                        // one correctly rounded product, as powi computes it, without the libcall
+                        2 => (0..LANES).for_each(|l| d[l] = x[l] * x[l]),
+                        e => (0..LANES).for_each(|l| d[l] = x[l].powi(e)),
+                    }
                 }
                 Op::Select { dst, c, a, b } => {
                     let (lo, hi) = regs.split_at_mut(*dst);
