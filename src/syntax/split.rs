@@ -13,6 +13,9 @@ pub const MAX_NESTING: usize = 64;
 /// Most conditional expressions (`then`) in one item: each may nest inside the last
 /// without a bracket, so this bounds the parser's recursion as [`MAX_NESTING`] does.
 pub const MAX_CONDITIONALS: usize = 64;
+/// Most `if` in one item (rules and conditionals): a run of `if` without `then` nests
+/// too before it fails to parse.
+pub const MAX_IFS: usize = 256;
 pub const MAX_OPERATOR_RUN: usize = 16;
 /// Most `^` in one item (each one is a level of right-nested power).
 pub const MAX_POWERS: usize = 256;
@@ -63,6 +66,7 @@ pub fn split(file: FileId, text: &str) -> Split {
     let mut chunk_bad = false;
     let mut chunk_powers = 0usize;
     let mut chunk_thens = 0usize;
+    let mut chunk_ifs = 0usize;
     let mut op_run = 0usize;
     let mut owner = String::new();
     let mut line_has_code = false;
@@ -224,8 +228,20 @@ pub fn split(file: FileId, text: &str) -> Split {
                     chunk_bad = false;
                     chunk_powers = 0;
                     chunk_thens = 0;
+                    chunk_ifs = 0;
                     owner = format!("{word} {}", next_word(text, i));
                     owner = owner.trim_end().to_string();
+                }
+                if word == "if" || word == "elseif" {
+                    chunk_ifs += 1;
+                    if chunk_ifs == MAX_IFS + 1 && !chunk_bad {
+                        out.diagnostics.push(
+                            Diagnostic::error(Code::TooDeep, format!("more than {MAX_IFS} `if` in one item"))
+                                .at(file, Span::new(start, i), "one too many")
+                                .hint("split the item: a planner rarely needs that many rules or conditions"),
+                        );
+                        chunk_bad = true;
+                    }
                 }
                 if word == "then" || word == "elseif" {
                     chunk_thens += 1;
@@ -359,6 +375,16 @@ mod tests {
     #[test]
     fn deep_nesting_is_bounded() {
         let text = format!("const c = {}1{}", "(".repeat(20_000), ")".repeat(20_000));
+        let s = split(FileId(0), &text);
+        assert_eq!(s.diagnostics.len(), 1);
+        assert_eq!(s.diagnostics[0].code, Code::TooDeep);
+        assert!(s.chunks[0].skip);
+    }
+
+    #[test]
+    fn runs_of_if_are_bounded() {
+        // `if if if ...` nests in the grammar even without `then`
+        let text = format!("planner P for S {{ every 1 s; u = {}x }}", "if ".repeat(20_000));
         let s = split(FileId(0), &text);
         assert_eq!(s.diagnostics.len(), 1);
         assert_eq!(s.diagnostics[0].code, Code::TooDeep);
