@@ -191,8 +191,7 @@ impl Checker<'_> {
     ) -> (Vec<Assignment>, Vec<Reset>) {
         let mut out: Vec<Assignment> = Vec::new();
         let mut resets: Vec<Reset> = Vec::new();
-        let mut seen: HashMap<usize, Span> = HashMap::new();
-        let mut seen_states: HashMap<usize, Span> = HashMap::new();
+        let mut seen: HashMap<Target, Span> = HashMap::new();
         for a in assigns {
             let lowered = self.lower(&a.value, scope);
             let sys = &self.model.systems[system];
@@ -205,82 +204,68 @@ impl Checker<'_> {
                     .and_then(Expr::as_const)
                     .is_some_and(|b| b == Bounds::point(0.0))
             });
-            if let Some(s) = discrete {
-                if let Some(prev) = seen_states.insert(s, a.span) {
-                    self.push(
-                        Diagnostic::error(Code::DuplicateAssign, format!("state `{}` is set twice", a.target.text))
-                            .at(file, a.span, "set again here")
-                            .also(file, prev, "first set here"),
+            let target = match (input, discrete) {
+                (Some(i), _) => Target::Input(i),
+                (None, Some(s)) => Target::State(s),
+                (None, None) => {
+                    let inputs: Vec<String> = sys.inputs.iter().map(|v| v.var.name.clone()).collect();
+                    let mut d = Diagnostic::error(
+                        Code::AssignNonInput,
+                        format!("`{}` is not an input of `{}`", a.target.text, sys.name),
+                    )
+                    .at(
+                        file,
+                        a.target.span,
+                        if state.is_some() {
+                            "a state that the plant changes: only its `der` does"
+                        } else {
+                            "not an input"
+                        },
                     );
-                    continue;
-                }
-                let Some((value, dim)) = lowered else {
-                    continue;
-                };
-                if let Some(u) = self.model.systems[system].states[s].unit {
-                    if !dim.fits(Dim::Known(u)) {
-                        self.unit_mismatch(
-                            file,
-                            a.value.span,
-                            dim,
-                            Dim::Known(u),
-                            &format!("state `{}`", a.target.text),
-                        );
-                        continue;
-                    }
-                }
-                resets.push(Reset { state: s, value });
-                continue;
-            }
-            let Some(i) = input else {
-                let inputs: Vec<String> = sys.inputs.iter().map(|v| v.var.name.clone()).collect();
-                let mut d = Diagnostic::error(
-                    Code::AssignNonInput,
-                    format!("`{}` is not an input of `{}`", a.target.text, sys.name),
-                )
-                .at(
-                    file,
-                    a.target.span,
                     if state.is_some() {
-                        "a state that the plant changes: only its `der` does"
-                    } else {
-                        "not an input"
-                    },
-                );
-                if state.is_some() {
-                    d = d.note("a planner may set a discrete state, one whose derivative is 0 (`der x = 0`)");
+                        d = d.note("a planner may set a discrete state, one whose derivative is 0 (`der x = 0`)");
+                    }
+                    if let Some(c) = crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str)) {
+                        d = d.hint(format!("did you mean `{c}`?"));
+                    } else if !inputs.is_empty() {
+                        d = d.hint(format!("the inputs are: {}", inputs.join(", ")));
+                    }
+                    self.push(d);
+                    continue;
                 }
-                if let Some(c) = crate::diag::did_you_mean(&a.target.text, inputs.iter().map(String::as_str)) {
-                    d = d.hint(format!("did you mean `{c}`?"));
-                } else if !inputs.is_empty() {
-                    d = d.hint(format!("the inputs are: {}", inputs.join(", ")));
-                }
-                self.push(d);
-                continue;
             };
-            if let Some(prev) = seen.get(&i) {
+            let (kind, verb, unit) = match target {
+                Target::Input(i) => ("input", "assigned", sys.inputs[i].var.unit),
+                Target::State(s) => ("state", "set", sys.states[s].unit),
+            };
+            if let Some(prev) = seen.get(&target) {
                 self.push(
-                    Diagnostic::error(Code::DuplicateAssign, format!("input `{}` is assigned twice", a.target.text))
-                        .at(file, a.span, "assigned again here")
-                        .also(file, *prev, "first assigned here"),
+                    Diagnostic::error(Code::DuplicateAssign, format!("{kind} `{}` is {verb} twice", a.target.text))
+                        .at(file, a.span, format!("{verb} again here"))
+                        .also(file, *prev, format!("first {verb} here")),
                 );
                 continue;
             }
-            seen.insert(i, a.span);
+            seen.insert(target, a.span);
             let Some((value, dim)) = lowered else {
                 continue;
             };
-            if let Some(u) = sys.inputs[i].var.unit {
+            if let Some(u) = unit {
                 if !dim.fits(Dim::Known(u)) {
-                    self.unit_mismatch(file, a.value.span, dim, Dim::Known(u), &format!("input `{}`", a.target.text));
+                    self.unit_mismatch(file, a.value.span, dim, Dim::Known(u), &format!("{kind} `{}`", a.target.text));
                     continue;
                 }
             }
-            out.push(Assignment { input: i, value });
+            match target {
+                Target::Input(input) => out.push(Assignment { input, value }),
+                Target::State(state) => resets.push(Reset { state, value }),
+            }
         }
         let sys = &self.model.systems[system];
-        let missing: Vec<String> =
-            (0..sys.inputs.len()).filter(|i| !seen.contains_key(i)).map(|i| sys.inputs[i].var.name.clone()).collect();
+        let missing: Vec<String> = (0..sys.inputs.len())
+            .filter(|i| !seen.contains_key(&Target::Input(*i)))
+            .map(|i| sys.inputs[i].var.name.clone())
+            .collect();
         if !missing.is_empty() {
             let list = missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ");
             self.push(
@@ -632,6 +617,13 @@ impl Checker<'_> {
             }
         }
     }
+}
+
+/// What a planner's assignment sets: an input, or a discrete state (a reset).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+enum Target {
+    Input(usize),
+    State(usize),
 }
 
 pub(super) fn cmp_of(op: ast::CmpOp) -> Cmp {
