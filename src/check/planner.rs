@@ -521,24 +521,12 @@ impl Checker<'_> {
         let mut nets = Vec::new();
         let mut ok = true;
         for n in names {
-            match self.globals.get(&n.text).copied() {
-                Some(Global::Network(net)) => nets.push(net),
-                Some(g) => {
-                    self.push(
-                        Diagnostic::error(Code::WrongKind, format!("`{}` is {}, not a network", n.text, g.kind())).at(
-                            file,
-                            n.span,
-                            "expected a network",
-                        ),
-                    );
-                    ok = false;
-                }
-                None => {
-                    let known = self.global_names(|g| matches!(g, Global::Network(_)));
-                    let refs: Vec<&str> = known.iter().map(String::as_str).collect();
-                    self.unknown(file, n.span, &n.text, "network", &refs);
-                    ok = false;
-                }
+            match self.resolve(file, n, "a network", |g| match g {
+                Global::Network(i) => Some(*i),
+                _ => None,
+            }) {
+                Some(net) => nets.push(net),
+                None => ok = false,
             }
         }
         let args: Option<Vec<_>> = lowered.into_iter().map(|l| l.map(|x| x.0)).collect();
