@@ -63,19 +63,20 @@ fn with_free_variables(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
         return None;
     }
     // Pivot rows of the used columns (partial pivoting); the others get the free variables.
-    let mut a = linear_part(&terms, d);
+    let a = linear_part(&terms, d);
     let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let mut pivots: Vec<usize> = Vec::new();
+    let mut reduced = a.clone();
     for col in (0..d).filter(|&k| used[k]) {
         let best = (0..d)
             .filter(|r| !pivots.contains(r))
-            .max_by(|&p, &q| a[p * d + col].abs().total_cmp(&a[q * d + col].abs()));
-        let Some(row) = best.filter(|&r| a[r * d + col].abs() > 1e-12 * scale) else { continue };
+            .max_by(|&p, &q| reduced[p * d + col].abs().total_cmp(&reduced[q * d + col].abs()));
+        let Some(row) = best.filter(|&r| reduced[r * d + col].abs() > 1e-12 * scale) else { continue };
         pivots.push(row);
         for r in (0..d).filter(|r| !pivots.contains(r)) {
-            let f = a[r * d + col] / a[row * d + col];
+            let f = reduced[r * d + col] / reduced[row * d + col];
             for k in 0..d {
-                a[r * d + k] -= f * a[row * d + k];
+                reduced[r * d + k] -= f * reduced[row * d + k];
             }
         }
     }
@@ -86,7 +87,6 @@ fn with_free_variables(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
     // A row `r` without a pivot has a linear part `L_r A_S` of the pivot rows' `A_S`, so
     // the pivot rows' remainders reach it through `L_r`: its free variable needs the
     // radius `|J_r| + |L_r| |J_S|` for the wrap to absorb both.
-    let a = linear_part(&terms, d);
     let cols: Vec<usize> = (0..d).filter(|&k| used[k]).collect();
     let m = pivots.len();
     let a_s: Vec<f64> =
