@@ -108,36 +108,19 @@ impl Peers {
     }
 
     fn local(&self, bench: &str, net: &str) -> String {
-        let Some(k) = bench.strip_prefix('B') else { return "-".to_string() };
-        self.local
-            .iter()
-            .find(|m| {
-                m.get("benchmark").map(String::as_str) == Some(k) && m.get("network").map(String::as_str) == Some(net)
-            })
+        reachnn_row(&self.local, bench, "network", net)
             .map(|m| format!("{} {}", m["verdict"], m["median_wall_s"]))
             .unwrap_or_else(|| "-".to_string())
     }
 
     fn atva(&self, bench: &str, net: &str) -> String {
-        let Some(k) = bench.strip_prefix('B') else { return "-".to_string() };
-        self.atva
-            .iter()
-            .find(|m| {
-                m.get("benchmark").map(String::as_str) == Some(k)
-                    && m.get("activation").map(String::as_str) == Some(atva_activation(net))
-            })
+        reachnn_row(&self.atva, bench, "activation", atva_activation(net))
             .map(|m| m["POLAR_s"].clone())
             .unwrap_or_else(|| "-".to_string())
     }
 
     fn reachnn(&self, bench: &str, net: &str) -> String {
-        let Some(k) = bench.strip_prefix('B') else { return "-".to_string() };
-        self.reachnn
-            .iter()
-            .find(|m| {
-                m.get("benchmark").map(String::as_str) == Some(k)
-                    && m.get("activation").map(String::as_str) == Some(atva_activation(net))
-            })
+        reachnn_row(&self.reachnn, bench, "activation", atva_activation(net))
             .map(|m| {
                 let after = m.get("verdict_after_KD").filter(|s| !s.is_empty());
                 let t = m.get("time_ReachNNstar_s").cloned().unwrap_or_default();
@@ -148,6 +131,18 @@ impl Peers {
             })
             .unwrap_or_else(|| "-".to_string())
     }
+}
+
+/// The row of a ReachNN table (`B1`..`B6` rows only) for the benchmark and `column = value`.
+fn reachnn_row<'a>(
+    rows: &'a [BTreeMap<String, String>],
+    bench: &str,
+    column: &str,
+    value: &str,
+) -> Option<&'a BTreeMap<String, String>> {
+    let k = bench.strip_prefix('B')?;
+    rows.iter()
+        .find(|m| m.get("benchmark").map(String::as_str) == Some(k) && m.get(column).map(String::as_str) == Some(value))
 }
 
 /// (benchmark id, network) of a block, from the spec file's stem, the planner's and the
