@@ -25,7 +25,7 @@ fn reference_copies_match_the_design_document() {
         let copy = std::fs::read_to_string(root().join(format!("tests/reference/{name}.hnn"))).unwrap_or_default();
         assert_eq!(*block, copy, "tests/reference/{name}.hnn differs from language.md");
     }
-    assert!(blocks.get(3).is_some_and(|b| b.contains("train Hierarchical from Expert on TrainingSet")));
+    assert!(blocks.iter().any(|b| b.contains("train Hierarchical from Expert on TrainingSet")));
 }
 
 #[test]
@@ -55,7 +55,7 @@ fn left_turn_means_what_it_says() {
 fn highway_merging_means_what_it_says() {
     let c = checked("highway_merging");
     let m = &c.model;
-    assert_eq!(m.verifies[0].expect, Some(Expectation::NoWindow { window: 0 }));
+    assert_eq!(m.verifies[0].expect, Some(Expectation::NoWindow { window: 0, holding: None }));
     assert_eq!(m.verifies[1].expect, Some(Expectation::Window { window: 0, lo: 80.0, hi: 110.0 }));
     // abs(p1 - p2) <= 19.75 is two rows.
     assert_eq!(m.scenarios[0].windows[0].avoid.constraints.len(), 2);
@@ -66,10 +66,15 @@ fn highway_merging_means_what_it_says() {
 fn reach_benchmark_means_what_it_says() {
     let c = checked("reach_benchmark");
     let m = &c.model;
-    // 0.95 is not a double: the range is the double below it and the next one up... of
-    // 1.05, each bound one ulp outside the nearest double at most.
+    // 0.95 and 1.05 are not doubles: each end is the pair of doubles around its decimal;
+    // the outer range holds both decimals, the inner one only values between them.
     let k = m.systems[0].params[0].range;
-    assert!(k.lo <= 0.95 && k.lo >= 0.95f64.next_down() && k.hi >= 1.05 && k.hi <= 1.05f64.next_up());
+    for end in [k.lo, k.hi] {
+        assert_eq!(end.hi, end.lo.next_up(), "{end:?} is the pair of doubles around a decimal");
+    }
+    assert!(k.lo.lo <= 0.95 && 0.95 <= k.lo.hi && k.hi.lo <= 1.05 && 1.05 <= k.hi.hi, "{k:?}");
+    let (outer, inner) = (k.outer(), k.inner().expect("a wide range has an inner reading"));
+    assert!(outer.lo == k.lo.lo && outer.hi == k.hi.hi && inner.lo == k.lo.hi && inner.hi == k.hi.lo);
     assert_eq!(m.verifies[0].reach_steps, [35]);
     assert_eq!(m.verifies[0].horizon_steps, 35);
 }

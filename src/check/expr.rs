@@ -385,7 +385,7 @@ impl Checker<'_> {
             if let SysVar::Param(i) = v {
                 if scope.param_ranges {
                     let range = self.model.systems.get(scope.system?)?.params.get(i)?.range;
-                    return Some((Expr::constant(range), dim));
+                    return Some((Expr::constant(range.outer()), dim));
                 }
             }
             return Some((ir, dim));

@@ -4,7 +4,7 @@
 //! in-memory files. Every item is checked even when others fail; one run reports every
 //! error, and the model holds what could be understood (partial results).
 
-mod bounds;
+pub mod bounds;
 mod expr;
 pub mod files;
 mod load;

@@ -38,6 +38,40 @@ impl Bounds {
     }
 }
 
+/// An interval written with two constant ends (`[0, 0.1]`, or a point `= 0.1`): each end
+/// is the interval that holds its exact value, so both readings of a decimal range are
+/// kept. The *outer* range `[lo.lo, hi.hi]` holds every exact value (what the engine
+/// analyses); the *inner* range `[lo.hi, hi.lo]` holds only exact values (where a
+/// counterexample may start). Serialised as `{"lo": [a, b], "hi": [c, d]}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range {
+    pub lo: Bounds,
+    pub hi: Bounds,
+}
+
+impl Range {
+    /// The range of a single value (`x = 0.1`).
+    pub fn point(b: Bounds) -> Range {
+        Range { lo: b, hi: b }
+    }
+
+    /// Every value the exact range may hold: `[lo.lo, hi.hi]`.
+    pub fn outer(&self) -> Bounds {
+        Bounds { lo: self.lo.lo, hi: self.hi.hi.max(self.lo.lo) }
+    }
+
+    /// Doubles that lie provably inside the exact range, `[lo.hi, hi.lo]`; `None` when no
+    /// double does (a decimal point such as `= 0.1`, or a range narrower than an ulp).
+    pub fn inner(&self) -> Option<Bounds> {
+        (self.lo.hi <= self.hi.lo).then_some(Bounds { lo: self.lo.hi, hi: self.hi.lo })
+    }
+
+    /// Both ends are the same constant (`x = v`).
+    pub fn is_single(&self) -> bool {
+        self.lo == self.hi
+    }
+}
+
 /// Built-in functions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -260,13 +294,13 @@ pub struct Var {
 pub struct InputVar {
     pub var: Var,
     /// Saturation bounds; `None` means unbounded.
-    pub bounds: Option<Bounds>,
+    pub bounds: Option<Range>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamVar {
     pub var: Var,
-    pub range: Bounds,
+    pub range: Range,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -372,9 +406,12 @@ pub enum BehaviorSource {
 }
 
 /// The position in a list of `nets` networks that an index value picks: the nearest whole
-/// number (halves up), clamped to the list (NaN picks the first).
+/// number (halves up), clamped to the list (NaN picks the first). Decided exactly: `v` is
+/// compared with `floor(v) + 0.5`, which is a double (`floor(v + 0.5)` rounds `v + 0.5`
+/// first, so `0.5 - 2^-54` would pick 1).
 pub fn switch_pick(v: f64, nets: usize) -> usize {
-    let k = (v + 0.5).floor();
+    let f = v.floor();
+    let k = if f.abs() >= 4_503_599_627_370_496.0 || v < f + 0.5 { f } else { f + 1.0 };
     if k.is_nan() || k < 0.0 { 0 } else { (k as usize).min(nets.saturating_sub(1)) }
 }
 
@@ -462,7 +499,7 @@ pub struct Window {
     pub name: String,
     pub doc: Option<String>,
     pub state: usize,
-    pub range: Bounds,
+    pub range: Range,
     pub avoid: LinearSet,
 }
 
@@ -471,8 +508,8 @@ pub struct Scenario {
     pub name: String,
     pub doc: Option<String>,
     pub system: usize,
-    /// One interval per state.
-    pub initial: Vec<Bounds>,
+    /// One range per state.
+    pub initial: Vec<Range>,
     pub updates: Vec<Update>,
     pub unsafe_sets: Vec<LinearSet>,
     pub goals: Vec<LinearSet>,
@@ -492,8 +529,11 @@ pub enum Expectation {
     Safe,
     Unsafe,
     Unknown,
+    /// No safe window of `window` at all, or (`holding`) none that contains `[a, b]`.
     NoWindow {
         window: usize,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        holding: Option<[f64; 2]>,
     },
     /// Some safe window of `window` contains `[lo, hi]`.
     Window {

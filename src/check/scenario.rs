@@ -2,7 +2,7 @@
 //! horizon and merge windows.
 
 use super::expr::Scope;
-use super::model::{Bounds, Expr, Reach, Scenario, Update, Window};
+use super::model::{Bounds, Expr, Range, Reach, Scenario, Update, Window};
 use super::names::Global;
 use super::units::Dim;
 use super::{At, Checker};
@@ -44,7 +44,7 @@ impl Checker<'_> {
         let file = at.file;
         let system = out.system;
         let n = self.model.systems[system].states.len();
-        let mut initial: Vec<Option<(Bounds, Span)>> = vec![None; n];
+        let mut initial: Vec<Option<(Range, Span)>> = vec![None; n];
         let mut initial_span: Option<Span> = None;
         let mut horizon: Option<(Bounds, Span)> = None;
         // A horizon that was given but is invalid is reported where it stands, not as missing.
@@ -148,7 +148,7 @@ impl Checker<'_> {
                     .hint(format!("add `{} in [lo, hi]` or `{} = value` to `initial`", missing[0], missing[0])),
             );
         }
-        out.initial = initial.iter().map(|b| b.map_or(Bounds::point(0.0), |b| b.0)).collect();
+        out.initial = initial.iter().map(|b| b.map_or(Range::point(Bounds::point(0.0)), |b| b.0)).collect();
         out.horizon = match horizon {
             Some((h, _)) => h,
             None => match out.reach.iter().map(|r| r.time).max_by(|a, b| a.hi.total_cmp(&b.hi)) {
@@ -183,7 +183,7 @@ impl Checker<'_> {
         file: crate::diag::FileId,
         system: usize,
         e: &ast::InitEntry,
-        initial: &mut [Option<(Bounds, Span)>],
+        initial: &mut [Option<(Range, Span)>],
     ) {
         let sys = &self.model.systems[system];
         let Some(i) = sys.states.iter().position(|v| v.name == e.state.text) else {
@@ -228,7 +228,7 @@ impl Checker<'_> {
                 c.and_then(|(b, d)| {
                     let want = unit.map_or(Dim::Free, Dim::Known);
                     if d.fits(want) {
-                        Some(b)
+                        Some(Range::point(b))
                     } else {
                         self.unit_mismatch(file, v.span, d, want, &format!("state `{}`", e.state.text));
                         None
@@ -239,7 +239,7 @@ impl Checker<'_> {
         initial[i] = value.map(|b| (b, e.span));
         if value.is_none() {
             // Reported already; mark as given so the coverage check does not repeat it.
-            initial[i] = Some((Bounds::point(0.0), e.span));
+            initial[i] = Some((Range::point(Bounds::point(0.0)), e.span));
         }
     }
 
@@ -252,7 +252,7 @@ impl Checker<'_> {
         time: &ast::Expr,
         assigns: &[ast::Assign],
         span: Span,
-        initial: &[Option<(Bounds, Span)>],
+        initial: &[Option<(Range, Span)>],
     ) -> Option<Update> {
         let sys = &self.model.systems[system];
         let Some(c) = sys.states.iter().position(|v| v.name == clock.text) else {
@@ -277,7 +277,7 @@ impl Checker<'_> {
             return None;
         }
         match initial.get(c).copied().flatten() {
-            Some((b, _)) if b.is_point() => {}
+            Some((b, _)) if b.is_single() => {}
             Some((_, at)) => {
                 self.push(
                     Diagnostic::error(Code::NotAClock, format!("clock `{}` must start at a single value", clock.text))

@@ -1,7 +1,7 @@
 //! `system` items: states, inputs with bounds, parameters, and one `der` per state.
 
 use super::expr::Scope;
-use super::model::{Bounds, InputVar, ParamVar, System, Var};
+use super::model::{Bounds, InputVar, ParamVar, Range, System, Var};
 use super::units::{Dim, Unit};
 use super::{At, Checker};
 use crate::diag::{Code, Diagnostic, FileId};
@@ -66,7 +66,7 @@ impl Checker<'_> {
                 }
                 SysMember::Param { range, .. } => {
                     let r = self.interval(file, range, var.unit, "a parameter range");
-                    sys.params.push(ParamVar { var, range: r.unwrap_or(Bounds::point(0.0)) });
+                    sys.params.push(ParamVar { var, range: r.unwrap_or(Range::point(Bounds::point(0.0))) });
                 }
                 SysMember::Der { .. } => {}
             }
@@ -152,7 +152,7 @@ impl Checker<'_> {
         i: &ast::Interval,
         unit: Option<Unit>,
         what: &'static str,
-    ) -> Option<Bounds> {
+    ) -> Option<Range> {
         let lo = self.const_expr(file, &i.lo, what);
         let hi = self.const_expr(file, &i.hi, what);
         let ((lo, dlo), (hi, dhi)) = (lo?, hi?);
@@ -171,7 +171,7 @@ impl Checker<'_> {
             );
             return None;
         }
-        Some(Bounds { lo: lo.lo, hi: hi.hi.max(lo.lo) })
+        Some(Range { lo, hi })
     }
 }
 

@@ -2,7 +2,9 @@
 //! (control steps), the expectation and the analysis options.
 
 use super::bounds;
-use super::model::{BinOp, Bounds, Control, Expectation, Method, Partition, Train, Trigger, TriggerSyntax, Verify};
+use super::model::{
+    BinOp, Bounds, Control, Expectation, Method, Partition, Range, Train, Trigger, TriggerSyntax, Verify,
+};
 use super::names::Global;
 use super::netfile::Activation;
 use super::{At, Checker};
@@ -187,7 +189,7 @@ impl Checker<'_> {
         let updates = self.model.scenarios[si].updates.clone();
         let initial = self.model.scenarios[si].initial.clone();
         for u in &updates {
-            let start = initial.get(u.clock).copied().unwrap_or(Bounds::point(0.0));
+            let start = initial.get(u.clock).map_or(Bounds::point(0.0), |r| r.lo);
             let after = bounds::bin(BinOp::Sub, u.time, start);
             match after
                 .filter(|a| a.hi >= 0.0)
@@ -320,16 +322,29 @@ impl Checker<'_> {
             Expect::Safe => Expectation::Safe,
             Expect::Unsafe => Expectation::Unsafe,
             Expect::Unknown => Expectation::Unknown,
-            Expect::NoWindow => Expectation::NoWindow { window: pick(self, None)? },
+            Expect::NoWindow(name, None) => Expectation::NoWindow { window: pick(self, name.as_ref())?, holding: None },
+            Expect::NoWindow(name, Some(range)) => {
+                let w = pick(self, name.as_ref())?;
+                // "No window holds [a, b]" is claimed for the exact range: a window holding
+                // the inner reading [a.hi, b.lo] already refutes it.
+                let r = self.window_range(file, scenario, w, range)?;
+                let b = r.inner().unwrap_or_else(|| r.outer());
+                Expectation::NoWindow { window: w, holding: Some([b.lo, b.hi]) }
+            }
             Expect::Window(name, range) => {
                 let w = pick(self, name.as_ref())?;
-                let state = self.model.scenarios[scenario].windows[w].state;
-                let system = self.model.scenarios[scenario].system;
-                let unit = self.model.systems[system].states[state].unit;
-                let b = self.interval(file, range, unit, "an expected window")?;
+                let b = self.window_range(file, scenario, w, range)?.outer();
                 Expectation::Window { window: w, lo: b.lo, hi: b.hi }
             }
         })
+    }
+
+    /// The range `[a, b]` of an expectation about window `w`, in its state's unit.
+    fn window_range(&mut self, file: FileId, scenario: usize, w: usize, range: &ast::Interval) -> Option<Range> {
+        let state = self.model.scenarios[scenario].windows[w].state;
+        let system = self.model.scenarios[scenario].system;
+        let unit = self.model.systems[system].states[state].unit;
+        self.interval(file, range, unit, "an expected window")
     }
 
     pub(super) fn check_train(&mut self, at: At<ast::Train>) {

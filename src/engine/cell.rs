@@ -5,11 +5,11 @@
 //! and checks every sub-step's enclosure against the sets.
 
 use super::lower::{Eval, saturate};
-use super::sets::{box_may_meet, may_meet, surely_inside, time_piece};
+use super::sets::{box_may_meet, may_meet, surely_inside, tau_piece, time_piece};
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
-use crate::numeric::{Input, Interval, TaylorModel, flowpipe_until};
+use crate::numeric::{Chunking, FlowError, Input, Interval, TaylorModel, flowpipe_until, flowpipe_wrapped};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
 const REFINE_PIECES: [usize; 2] = [4, 16];
@@ -137,77 +137,113 @@ fn check_reach(ctx: &Ctx<'_>, step: usize, x: &[TaylorModel]) -> Result<(), Why>
     Ok(())
 }
 
+/// What is reached at the instant `t_k` before the flow of step `k`: the state before
+/// the step's updates, and the state after them (the same set without updates).
+pub(super) struct Instant {
+    pub before: Vec<TaylorModel>,
+    pub after: Vec<TaylorModel>,
+    /// The step has updates: the state jumps at `t_k`.
+    pub updated: bool,
+}
+
+/// The updates due at step `k` applied to `x`, in source order: each update's right sides
+/// read the state the previous one left (one update's assignments are simultaneous).
+pub(super) fn instant(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Instant, Why> {
+    let mut after = x.to_vec();
+    let mut updated = false;
+    for u in ctx.plan.setup.updates.iter().filter(|u| u.step == k) {
+        updated = true;
+        let eval = Eval::new(ctx.nets, ctx.method, &after, &ctx.params);
+        let values: Vec<(usize, TaylorModel)> =
+            u.assign.iter().map(|a| Ok((a.state, eval.eval(&a.value)?))).collect::<Result<_, Why>>()?;
+        for (s, v) in values {
+            let slot = after.get_mut(s).ok_or_else(|| Why::Expression(format!("state {s} is out of range")))?;
+            *slot = v;
+        }
+    }
+    Ok(Instant { before: x.to_vec(), after, updated })
+}
+
+/// Boxes of the states reached at `t_k` that no earlier flowpipe box holds: at step 0 the
+/// initial set, at a step with updates the updated state.
+fn jump_boxes(k: usize, at: &Instant) -> Option<Vec<Interval>> {
+    let bound = |x: &[TaylorModel]| x.iter().map(TaylorModel::bound).collect::<Vec<_>>();
+    let mut out: Option<Vec<Interval>> = None;
+    let mut add = |b: Vec<Interval>| {
+        out = Some(match out.take() {
+            None => b,
+            Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
+        })
+    };
+    if k == 0 {
+        add(bound(&at.before));
+    }
+    if k == 0 || at.updated {
+        add(bound(&at.after));
+    }
+    out
+}
+
 /// One control step `k` of one track: reach obligations due, updates, modes, flowpipes.
 fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     let plan = ctx.plan;
     let with = |x: &[TaylorModel]| x.to_vec();
     check_reach(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
-    if k == 0 {
-        // The initial set itself (later step starts are the previous step's last segment).
-        if let Some(target) = ctx.targets.iter().find(|t| may_meet(&t.set, &l.x)) {
-            return Err((target.met(ctx.step_time(0)), with(&l.x)));
+    let at = instant(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
+    // The states reached at this instant that no earlier segment holds: the initial set
+    // (step 0) and the updated state, checked before a goal may end the track (as the
+    // simulation checks them).
+    let mut track = l.track.clone();
+    for (x, due) in [(&at.before, k == 0), (&at.after, k == 0 || at.updated)] {
+        if !due {
+            continue;
         }
+        if let Some(target) = ctx.targets.iter().find(|t| may_meet(&t.set, x)) {
+            return Err((target.met(ctx.step_time(k)), with(x)));
+        }
+        window_evidence(ctx, x, &mut track);
     }
-    let x = apply_updates(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
-    if plan.setup.updates.iter().any(|u| u.step == k)
-        && let Some(target) = ctx.targets.iter().find(|t| may_meet(&t.set, &x))
-    {
-        // The updated state, before a goal may end the track (as the simulation checks it).
-        return Err((target.met(ctx.step_time(k)), with(&x)));
-    }
+    let x = at.after.clone();
+    let jump = jump_boxes(k, &at);
     // Goals are tested at control steps, after the updates (as in `docs/simulation.md`):
     // a track whose whole set is inside a goal is done.
     if plan.setup.goals.iter().any(|g| surely_inside(g, &x)) {
-        let mut track = l.track.clone();
+        if let Some(b) = jump {
+            track.boxes.push((k, b));
+        }
         track.end = End::Goal;
         return Ok(Step { going: Vec::new(), finished: vec![track] });
     }
     let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
-    let modes: Vec<Option<usize>> = match &plan.controller.trigger {
-        Some(t) if triggers(t, k, plan) => {
-            possible_modes(&eval, &plan.controller.control).map_err(|w| (w, with(&x)))?.into_iter().map(Some).collect()
-        }
-        _ => vec![l.branch.last().copied()],
-    };
+    let modes = step_modes(ctx, &eval, k, l.branch.last().copied()).map_err(|w| (w, with(&x)))?;
     let start = ctx.step_time(k);
     let mut step = Step { going: Vec::new(), finished: Vec::new() };
     for m in modes {
         let (inputs, x0) = control_inputs(ctx, &eval, &x, m).map_err(|w| (w, with(&x)))?;
-        let fp = flowpipe_until(&ctx.flow, &x0, &inputs, &ctx.params, ctx.period, &ctx.settings)
-            .map_err(|e| (Why::Flow(e.to_string()), with(&x)))?;
+        let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(e.to_string()), with(&x)))?;
         let mut branch = l.branch.clone();
         if let Some(m) = m
             && branch.last() != Some(&m)
         {
             branch.push(m);
         }
-        let mut track = l.track.clone();
+        let mut track = track.clone();
         track.branch = branch.clone();
         // A reset makes the step's start a jump: the state before it is reachable at the
-        // step's time too (for step 0 no earlier box holds it).
+        // step's time too.
         let resets = law(ctx, m).is_ok_and(|(_, r)| !r.is_empty());
-        let mut hull: Option<Vec<Interval>> = resets.then(|| x.iter().map(TaylorModel::bound).collect());
+        let mut hull: Option<Vec<Interval>> = jump.clone();
+        if resets {
+            let b: Vec<Interval> = x.iter().map(TaylorModel::bound).collect();
+            hull = Some(hull.map_or(b.clone(), |h| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect()));
+        }
         for seg in &fp.segments {
             for target in &ctx.targets {
                 if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
                     return Err((target.met(start + seg.t), seg.models.clone()));
                 }
             }
-            for (w, win) in plan.setup.windows.iter().enumerate() {
-                if box_may_meet(&win.avoid, &seg.hull) {
-                    let pieces = REFINE_PIECES[REFINE_PIECES.len() - 1];
-                    for p in 0..pieces {
-                        match time_piece(&seg.models, p, pieces) {
-                            Some(part) if !may_meet(&win.avoid, &part) => {}
-                            Some(part) => {
-                                let r = part[win.state].bound();
-                                track.bad[w].push(r.intersect(seg.hull[win.state]).unwrap_or(r));
-                            }
-                            None => track.bad[w].push(seg.hull[win.state]),
-                        }
-                    }
-                }
-            }
+            segment_window_evidence(ctx, seg, &mut track);
             hull = Some(match hull {
                 None => seg.hull.clone(),
                 Some(h) => h.iter().zip(&seg.hull).map(|(a, b)| a.hull(*b)).collect(),
@@ -224,6 +260,70 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     Ok(step)
 }
 
+/// Most chunks of a control step when the plain flowpipe fails ([`flow`]).
+const FALLBACK_CHUNKS: u64 = 1 << 10;
+
+/// The flowpipe of one control step: the validated integrator over the period, or, where
+/// it fails, the same in chunks with shrink wrapping between them (a stiff plant, or a
+/// remainder that wraps over many sub-steps); the first error when both fail.
+fn flow(ctx: &Ctx<'_>, x0: &[TaylorModel], inputs: &[Input]) -> Result<crate::numeric::Flowpipe, FlowError> {
+    flowpipe_until(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &ctx.settings).or_else(|e| {
+        let chunking = Chunking { max_chunks: FALLBACK_CHUNKS, accuracy: 1e-3 };
+        flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &ctx.settings, &chunking).map_err(|_| e)
+    })
+}
+
+/// Time pieces of a segment are bisected, where they may meet a window's avoided set, down
+/// to this depth (1/64 of the segment) ...
+const WINDOW_DEPTH: u32 = 6;
+/// ... or until the window state's range over the piece is this fraction of the window's
+/// range.
+const WINDOW_RESOLUTION: f64 = 2e-3;
+
+/// Records, for every window whose avoided set the instantaneous set `x` may meet, the
+/// range of the window's state.
+fn window_evidence(ctx: &Ctx<'_>, x: &[TaylorModel], track: &mut Track) {
+    for (w, win) in ctx.plan.setup.windows.iter().enumerate() {
+        if may_meet(&win.avoid, x)
+            && let (Some(slot), Some(m)) = (track.bad.get_mut(w), x.get(win.state))
+        {
+            slot.push(m.bound());
+        }
+    }
+}
+
+/// Records, for every window, the ranges of its state over the time pieces of `seg` that
+/// may meet its avoided set (pieces bisected where they may, see [`WINDOW_DEPTH`]).
+fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: &mut Track) {
+    for (w, win) in ctx.plan.setup.windows.iter().enumerate() {
+        if !box_may_meet(&win.avoid, &seg.hull) {
+            continue;
+        }
+        let range = win.range.outer();
+        let tol = (range.hi - range.lo).abs() * WINDOW_RESOLUTION;
+        let hull = seg.hull[win.state];
+        let mut stack = vec![(Interval::UNIT, 0u32)];
+        while let Some((piece, depth)) = stack.pop() {
+            let Some(part) = tau_piece(&seg.models, piece) else {
+                track.bad[w].push(hull);
+                continue;
+            };
+            if !may_meet(&win.avoid, &part) {
+                continue;
+            }
+            let r = part[win.state].bound();
+            let r = r.intersect(hull).unwrap_or(r);
+            if depth >= WINDOW_DEPTH || r.width_up() <= tol {
+                track.bad[w].push(r);
+            } else {
+                let m = piece.mid();
+                stack.push((Interval::from_bounds(m, piece.hi()), depth + 1));
+                stack.push((Interval::from_bounds(piece.lo(), m), depth + 1));
+            }
+        }
+    }
+}
+
 /// Whether the modelled segment may meet `set`, cutting its time into pieces first.
 fn refined_may_meet(set: &crate::plan::SetPlan, models: &[TaylorModel]) -> bool {
     if !may_meet(set, models) {
@@ -232,7 +332,7 @@ fn refined_may_meet(set: &crate::plan::SetPlan, models: &[TaylorModel]) -> bool 
     REFINE_PIECES.iter().all(|&n| (0..n).any(|p| time_piece(models, p, n).is_none_or(|part| may_meet(set, &part))))
 }
 
-fn triggers(t: &Trigger, k: usize, plan: &crate::plan::ReachPlan) -> bool {
+pub(super) fn triggers(t: &Trigger, k: usize, plan: &crate::plan::ReachPlan) -> bool {
     match t {
         Trigger::Once => k == 0,
         Trigger::Every { steps } => k.is_multiple_of((*steps).max(1)),
@@ -240,23 +340,24 @@ fn triggers(t: &Trigger, k: usize, plan: &crate::plan::ReachPlan) -> bool {
     }
 }
 
-/// The updates due at step `k`, all right sides read from the state before the step.
-fn apply_updates(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Vec<TaylorModel>, Why> {
-    let mut out = x.to_vec();
-    let eval = Eval::new(ctx.nets, ctx.method, x, &ctx.params);
-    for u in ctx.plan.setup.updates.iter().filter(|u| u.step == k) {
-        for a in &u.assign {
-            let v = eval.eval(&a.value)?;
-            if let Some(slot) = out.get_mut(a.state) {
-                *slot = v;
-            }
+/// The modes a track in mode `current` may be in during step `k`: the behavior layer's
+/// possible modes when it triggers, else the current one (`None` for a single planner).
+pub(super) fn step_modes(
+    ctx: &Ctx<'_>,
+    eval: &Eval<'_>,
+    k: usize,
+    current: Option<usize>,
+) -> Result<Vec<Option<usize>>, Why> {
+    Ok(match &ctx.plan.controller.trigger {
+        Some(t) if triggers(t, k, ctx.plan) => {
+            possible_modes(eval, &ctx.plan.controller.control)?.into_iter().map(Some).collect()
         }
-    }
-    Ok(out)
+        _ => vec![current],
+    })
 }
 
 /// The modes the behavior layer may select on the cell (in rule order, no repeats).
-fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why> {
+pub(super) fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why> {
     let Control::Hierarchical { behavior, selection, modes } = control else {
         return Ok(Vec::new());
     };
@@ -314,7 +415,7 @@ fn possible_modes(eval: &Eval<'_>, control: &Control) -> Result<Vec<usize>, Why>
 
 /// The planner's law in mode `m` (or the single planner's): its input assignments and its
 /// resets of discrete states.
-fn law<'p>(ctx: &Ctx<'p>, m: Option<usize>) -> Result<(&'p [Assignment], &'p [Reset]), Why> {
+pub(super) fn law<'p>(ctx: &Ctx<'p>, m: Option<usize>) -> Result<(&'p [Assignment], &'p [Reset]), Why> {
     match (&ctx.plan.controller.control, m) {
         (Control::Single { assign, reset }, _) => Ok((assign, reset)),
         (Control::Hierarchical { modes, .. }, Some(m)) => {
@@ -327,7 +428,7 @@ fn law<'p>(ctx: &Ctx<'p>, m: Option<usize>) -> Result<(&'p [Assignment], &'p [Re
 
 /// The planner's inputs on the cell in mode `m` (or the single planner's), saturated, and
 /// the state the step starts from: `x` with the planner's resets (read from `x`) applied.
-fn control_inputs(
+pub(super) fn control_inputs(
     ctx: &Ctx<'_>,
     eval: &Eval<'_>,
     x: &[TaylorModel],
@@ -345,7 +446,7 @@ fn control_inputs(
     for a in assign {
         let mut u = eval.eval(&a.value)?;
         if let Some(b) = ctx.plan.system.inputs.get(a.input).and_then(|i| i.bounds) {
-            u = saturate(&u, b.lo, b.hi)?;
+            u = saturate(&u, &b)?;
         }
         if let Some(slot) = inputs.get_mut(a.input) {
             *slot = Input::Model(u);
@@ -354,8 +455,17 @@ fn control_inputs(
     Ok((inputs, start))
 }
 
+/// Whether a cell can be bisected along a state of range `b`: its midpoint lies strictly
+/// inside and it is wider than 2^-40 of its magnitude. A decimal point such as `t = 0.1`
+/// (two neighbouring doubles) is a point: halving it gives itself.
+pub fn splittable(b: Interval) -> bool {
+    let mid = b.mid();
+    b.lo() < mid && mid < b.hi() && b.width_up() > b.mag() * 9.094_947_017_729_282e-13 // 2^-40
+}
+
 /// The state whose cell variable contributes most to the models (each state's
-/// coefficients weighed by that state's range), among the cell's non-degenerate states.
+/// coefficients weighed by that state's range), among the states the cell can be split
+/// along ([`splittable`]); the first state when there is none.
 pub fn split_dim(x: &[TaylorModel], cell: &[Interval]) -> usize {
     let d = cell.len();
     let mut score = vec![0.0f64; d];
@@ -369,9 +479,11 @@ pub fn split_dim(x: &[TaylorModel], cell: &[Interval]) -> usize {
             }
         }
     }
-    let widest = (0..d).max_by(|&a, &b| cell[a].width_up().total_cmp(&cell[b].width_up())).unwrap_or(0);
-    (0..d)
-        .filter(|&i| cell[i].width_up() > 0.0 && score[i] > 0.0)
+    let open: Vec<usize> = (0..d).filter(|&i| splittable(cell[i])).collect();
+    let widest = open.iter().copied().max_by(|&a, &b| cell[a].width_up().total_cmp(&cell[b].width_up())).unwrap_or(0);
+    open.iter()
+        .copied()
+        .filter(|&i| score[i] > 0.0)
         .max_by(|&a, &b| score[a].total_cmp(&score[b]).then(b.cmp(&a)))
         .unwrap_or(widest)
 }

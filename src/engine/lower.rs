@@ -3,7 +3,7 @@
 //! and the plant's flow as a `numeric::Expr` for the validated integrator.
 
 use super::Why;
-use crate::check::model::{BinOp, Cmp, Cond, Expr, Func, IfArm};
+use crate::check::model::{BinOp, Cmp, Cond, Expr, Func, IfArm, Range};
 use crate::nn::Network;
 use crate::nn::bounds::{Method, enclose, relu_model};
 use crate::numeric::{self, Interval, TaylorModel, TmError, Univariate};
@@ -114,14 +114,22 @@ impl<'a> Eval<'a> {
         let arg = |i: usize| args.get(i).ok_or_else(|| bad_index("argument", i)).and_then(|a| self.eval(a));
         let unary = |f: Univariate| arg(0)?.compose(f).map_err(model);
         match func {
-            // abs x = 2 relu(x) - x; min(a, b) = a - relu(a - b); max(a, b) = a + relu(b - a)
+            // abs x = 2 relu(x) - x; min(a, b) = a - relu(a - b); max(a, b) = a + relu(b - a);
+            // min and max of several arguments fold from the left, clamp(x, lo, hi) is
+            // min(max(x, lo), hi) (`crate::check::model::Func` defines them).
             Func::Abs => {
                 let x = arg(0)?;
                 relu(&x)?.mul_scalar(2.0).sub(&x).map_err(model)
             }
-            Func::Min => min(&arg(0)?, &arg(1)?),
-            Func::Max => max(&arg(0)?, &arg(1)?),
-            Func::Clamp => max(&min(&arg(0)?, &arg(2)?)?, &arg(1)?),
+            Func::Min | Func::Max => {
+                let f = if func == Func::Min { min } else { max };
+                let mut acc = arg(0)?;
+                for i in 1..args.len() {
+                    acc = f(&acc, &arg(i)?)?;
+                }
+                Ok(acc)
+            }
+            Func::Clamp => min(&max(&arg(0)?, &arg(1)?)?, &arg(2)?),
             Func::Sin => unary(Univariate::Sin),
             Func::Cos => unary(Univariate::Cos),
             Func::Exp => unary(Univariate::Exp),
@@ -211,14 +219,23 @@ fn max(a: &TaylorModel, b: &TaylorModel) -> Result<TaylorModel, Why> {
     a.add(&relu(&b.sub(a).map_err(model)?)?).map_err(model)
 }
 
-/// Saturates `u` to `[lo, hi]` (the input's bounds).
-pub fn saturate(u: &TaylorModel, lo: f64, hi: f64) -> Result<TaylorModel, Why> {
+/// Saturates `u` to the input's bounds, `min(max(u, lo), hi)` as in `clamp`, where each
+/// bound is the interval holding its exact decimal (`0.1` is not a double). Where the
+/// relaxation of the saturation is wider than the saturated range itself, that range
+/// is the tighter model (a constant).
+pub fn saturate(u: &TaylorModel, bounds: &Range) -> Result<TaylorModel, Why> {
+    let (lo, hi) =
+        (Interval::from_bounds(bounds.lo.lo, bounds.lo.hi), Interval::from_bounds(bounds.hi.lo, bounds.hi.hi));
     let r = u.bound();
-    if r.lo() >= lo && r.hi() <= hi {
+    if r.lo() >= lo.hi() && r.hi() <= hi.lo() {
         return Ok(u.clone());
     }
-    let c = |v: f64| TaylorModel::constant(u.nvars(), u.order(), Interval::point(v)).map_err(model);
-    max(&min(u, &c(hi)?)?, &c(lo)?)
+    let c = |v: Interval| TaylorModel::constant(u.nvars(), u.order(), v).map_err(model);
+    let relaxed = min(&max(u, &c(lo)?)?, &c(hi)?)?;
+    // Every saturated value lies in [max(lo, u), min(hi, u)] (monotone in each argument).
+    // (The smallest value takes the smallest exact bounds, the largest the largest.)
+    let clip = Interval::from_bounds(r.lo().max(lo.lo()).min(hi.lo()), r.hi().max(lo.hi()).min(hi.hi()));
+    if clip.width_up() < relaxed.bound().width_up() { c(clip) } else { Ok(relaxed) }
 }
 
 /// The plant's right-hand side for the validated integrator. Functions that are not

@@ -5,13 +5,16 @@
 //! advanced over the whole horizon with sound enclosures (from `crate::numeric` and
 //! `crate::nn::bounds`) that provably avoid every unsafe set on every sub-step and meet
 //! every reach obligation; UNSAFE only with a counterexample that plain simulation
-//! (`crate::sim`) confirms. Everything else is UNKNOWN, with where and why.
+//! (`crate::sim`) proposes and the validated replay (`replay.rs`) proves, from a start
+//! provably inside the initial set. Everything else is UNKNOWN, with where and why.
 
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
 pub mod cell;
 pub mod lower;
+pub mod params;
 pub mod partition;
+pub mod replay;
 pub mod sets;
 #[cfg(test)]
 mod tests;
@@ -21,7 +24,7 @@ use crate::nn::Network;
 use crate::nn::bounds::Method;
 use crate::numeric::{self, FlowSettings, Interval};
 use crate::plan::ReachPlan;
-use crate::sim::{Budget, Counterexample, Loop, falsify_loop};
+use crate::sim::{Budget, Counterexample, Loop, Proof, Search, falsify_loop};
 use std::fmt;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
@@ -153,10 +156,11 @@ fn targets(plan: &ReachPlan) -> Vec<Target> {
     out
 }
 
-/// A search of a box of initial states for a counterexample.
+/// A search of a box of initial states for a validated counterexample.
 pub type Falsifier<'a> = dyn Fn(&[Interval]) -> Option<Counterexample> + Sync + 'a;
 
-/// Everything a cell run needs, shared by all cells of a block.
+/// Everything a cell run needs, shared by all cells of a block. `plan` is the analysed
+/// plan: the block's plan with its parameters as states ([`params::as_states`]).
 pub struct Ctx<'a> {
     pub plan: &'a ReachPlan,
     pub targets: Vec<Target>,
@@ -169,8 +173,6 @@ pub struct Ctx<'a> {
     pub order: u32,
     pub deadline: Option<Instant>,
     pub progress: Option<&'a Progress>,
-    /// Searches a box of initial states for a counterexample (plain simulation).
-    pub falsifier: Option<&'a Falsifier<'a>>,
 }
 
 impl Ctx<'_> {
@@ -221,7 +223,10 @@ pub struct Unknown {
     pub step: usize,
     pub time: Interval,
     pub branch: Vec<usize>,
+    /// The cell's box over the states ...
     pub cell: Vec<Interval>,
+    /// ... and over the parameters.
+    pub params: Vec<Interval>,
     pub why: Why,
     /// Why refinement stopped.
     pub stopped: String,
@@ -251,6 +256,9 @@ pub struct BlockResult {
     /// simulation, see [`sampled_window_hits`]; not a proof either way).
     pub window_sampled: Vec<Vec<[f64; 2]>>,
     pub unknown: Option<Unknown>,
+    /// A simulated violation that the validated replay could not confirm, and why (never
+    /// a verdict; reported with UNKNOWN, and with SAFE it shows the simulation was wrong).
+    pub candidate: Option<(Counterexample, String)>,
     pub tuning: Tuning,
 }
 
@@ -302,6 +310,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         windows: vec![Vec::new(); plan.setup.windows.len()],
         window_sampled: vec![Vec::new(); plan.setup.windows.len()],
         unknown: None,
+        candidate: None,
         tuning,
     };
 
@@ -310,32 +319,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     {
         result.window_sampled = sampled_window_hits(plan, &plain, WINDOW_SAMPLES);
     }
-    // Falsification first: a counterexample settles the block. It is searched for against
-    // sets shrunk by a margin, so that it is no rounding artefact of the simulation.
-    let lp = Loop::new(&with_margin(plan), nets).ok();
-    let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|b| [b.lo, b.hi]).collect();
-    if let Some(lp) = &lp
-        && let Some(c) = falsify_loop(lp, &initial, Budget { samples, deadline, ..Budget::default() })
-    {
-        result.verdict = Verdict::Unsafe;
-        result.reason = format!(
-            "a simulated trajectory {} at t = {} s (found by sampling {} initial states)",
-            violation_words(plan, &c.unsafe_set),
-            c.at,
-            samples
-        );
-        result.counterexample = Some(c);
-        return result;
-    }
-
-    let flow: Result<Vec<numeric::Expr>, Why> = plan.system.flow.iter().map(lower::flow_expr).collect();
-    let flow = match flow {
-        Ok(f) => f,
-        Err(why) => {
-            result.reason = why.to_string();
-            return result;
-        }
-    };
+    // The analysed plan: parameters are states with derivative 0.
+    let analysed = params::as_states(plan);
+    let ns = plan.system.states.len();
+    let flow: Result<Vec<numeric::Expr>, Why> = analysed.system.flow.iter().map(lower::flow_expr).collect();
     let settings = FlowSettings {
         order: DEFAULT_ORDER,
         max_step: period.hi(),
@@ -343,38 +330,76 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         max_segments: MAX_SEGMENTS,
         ..FlowSettings::default()
     };
-    let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
-        let cell: Vec<[f64; 2]> = origin.iter().map(|b| [b.lo(), b.hi()]).collect();
-        let budget = Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1, deadline };
-        lp.as_ref().and_then(|lp| falsify_loop(lp, &cell, budget))
-    };
     let ctx = Ctx {
-        falsifier: Some(&falsify_cell),
-        plan,
-        targets: targets(plan),
+        plan: &analysed,
+        targets: targets(&analysed),
         nets,
         method,
-        flow,
-        params: plan.system.params.iter().map(|p| Interval::from_bounds(p.range.lo, p.range.hi)).collect(),
+        flow: flow.clone().unwrap_or_default(),
+        params: Vec::new(),
         period,
         settings,
         order: DEFAULT_ORDER,
         deadline,
         progress: opts.progress,
     };
-    let bounds: Vec<Interval> = plan.setup.initial.iter().map(|b| Interval::from_bounds(b.lo, b.hi)).collect();
+    // A candidate counts only once the validated replay proves it, from a start inside
+    // the initial set (`start_box`).
+    let validate = |c: &Counterexample| -> Result<Proof, String> {
+        if let Err(why) = &flow {
+            return Err(why.to_string());
+        }
+        replay::replay(&ctx, &start_box(&analysed, c))
+    };
+    // Falsification first: a counterexample settles the block. It is searched for against
+    // sets shrunk by a margin, so that its candidates enter the sets by more than rounding.
+    let lp = Loop::new(&with_margin(plan), nets).ok();
+    let whole: Vec<Interval> = analysed.setup.initial.iter().map(outer).collect();
+    let unconfirmed = std::sync::Mutex::new(None::<(Counterexample, String)>);
+    let search = |origin: &[Interval], budget: Budget| -> Option<Counterexample> {
+        let lp = lp.as_ref()?;
+        let Search { found, unconfirmed: u } =
+            falsify_loop(lp, &sampling_box(&analysed, origin), budget, Some(&validate));
+        if let (Some(u), Ok(mut slot)) = (u, unconfirmed.lock())
+            && slot.is_none()
+        {
+            *slot = Some(u);
+        }
+        found
+    };
+    let unsafe_with = |result: &mut BlockResult, c: Counterexample, how: &str| {
+        result.verdict = Verdict::Unsafe;
+        result.reason = unsafe_reason(plan, &c, how);
+        result.counterexample = Some(c);
+    };
+    if let Some(c) = search(&whole, Budget { samples, deadline, ..Budget::default() }) {
+        unsafe_with(&mut result, c, &format!("found by sampling {samples} initial states"));
+        return result;
+    }
+    let take_candidate = |result: &mut BlockResult| {
+        result.candidate = unconfirmed.lock().ok().and_then(|mut u| u.take());
+    };
+    if let Err(why) = flow {
+        result.reason = why.to_string();
+        take_candidate(&mut result);
+        return result;
+    }
+    let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
+        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1, deadline })
+    };
     let counts: Vec<usize> = match plan.settings.partition {
-        Partition::Auto => vec![1; bounds.len()],
+        Partition::Auto => vec![1; whole.len()],
         Partition::Fixed { width } => {
             let n = if width > 0.0 && width <= 1.0 { (1.0 / width).ceil() as usize } else { 1 };
-            bounds.iter().map(|b| if b.width_up() > 0.0 { n.max(1) } else { 1 }).collect()
+            whole.iter().map(|b| if cell::splittable(*b) { n.max(1) } else { 1 }).collect()
         }
     };
     let run = partition::run(
         &ctx,
-        &bounds,
+        &whole,
         &counts,
         partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS },
+        &falsify_cell,
     );
     result.stats = run.stats;
     result.tuning.rounds = run.rounds.clone();
@@ -385,20 +410,13 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             branch: branch.clone(),
             step: *step,
             t: ctx.step_span(*step),
-            bounds: b.clone(),
+            bounds: b.iter().take(ns).copied().collect(),
         })
         .collect();
     result.flowpipe.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));
 
     if let Some(c) = run.found {
-        result.verdict = Verdict::Unsafe;
-        result.reason = format!(
-            "a simulated trajectory {} at t = {} s (found from the initial states of a cell whose enclosure kept \
-             meeting it)",
-            violation_words(plan, &c.unsafe_set),
-            c.at
-        );
-        result.counterexample = Some(c);
+        unsafe_with(&mut result, c, "found from the initial states of a cell whose enclosure kept meeting it");
         return result;
     }
     if let Some(stuck) = run.stuck {
@@ -412,31 +430,30 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             _ => "the cell cannot be split further (its failing state is a point)".to_string(),
         };
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
-        if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. })
-            && let Some(lp) = &lp
-        {
-            let origin: Vec<[f64; 2]> = stuck.cell.origin.iter().map(|b| [b.lo(), b.hi()]).collect();
+        if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. }) {
             let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: 60, seed: 1, deadline };
-            if let Some(c) = falsify_loop(lp, &origin, budget) {
-                result.verdict = Verdict::Unsafe;
-                result.reason = format!(
-                    "a simulated trajectory {} at t = {} s (found from the initial states of the cell \
-                     whose enclosure met it)",
-                    violation_words(plan, &c.unsafe_set),
-                    c.at
-                );
-                result.counterexample = Some(c);
+            if let Some(c) = search(&stuck.cell.origin, budget) {
+                unsafe_with(&mut result, c, "found from the initial states of the cell whose enclosure met it");
                 return result;
             }
         }
         let branch = branch_names(plan, &f.branch);
         result.reason =
             format!("{} (step {}, branch [{}]); refinement stopped: {stopped}", f.why, f.step, branch.join(", "));
+        take_candidate(&mut result);
+        if let Some((c, why)) = &result.candidate {
+            result.reason += &format!(
+                "; a simulated trajectory {} at t = {} s was not confirmed by the validated replay: {why}",
+                violation_words(plan, &c.unsafe_set),
+                c.at
+            );
+        }
         result.unknown = Some(Unknown {
             step: f.step,
             time: f.time,
             branch: f.branch.clone(),
-            cell: stuck.cell.bounds.clone(),
+            cell: stuck.cell.bounds.iter().take(ns).copied().collect(),
+            params: stuck.cell.bounds.iter().skip(ns).copied().collect(),
             why: f.why.clone(),
             stopped,
         });
@@ -444,6 +461,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     }
 
     result.verdict = Verdict::Safe;
+    take_candidate(&mut result);
     let mut claims =
         vec![format!("every branch avoids every unsafe set over {} control steps", plan.setup.horizon_steps)];
     if !plan.setup.reach.is_empty() {
@@ -454,26 +472,86 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         .windows
         .iter()
         .zip(&run.bad)
-        .map(|(w, bad)| safe_windows(Interval::from_bounds(w.range.lo, w.range.hi), bad))
+        .map(|(w, bad)| w.range.inner().map_or_else(Vec::new, |r| safe_windows(Interval::from_bounds(r.lo, r.hi), bad)))
         .collect();
     for ((w, found), hits) in plan.setup.windows.iter().zip(&result.windows).zip(&result.window_sampled) {
         let state = &plan.system.states[w.state].name;
+        let range = w.range.outer();
         let list = |v: &[[f64; 2]]| v.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect::<Vec<_>>().join(", ");
         claims.push(if found.is_empty() {
             format!(
                 "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in [{}, {}]; \
                  {WINDOW_SAMPLES} sampled trajectories meet it at {state} in {}",
                 w.name,
-                w.range.lo,
-                w.range.hi,
+                range.lo,
+                range.hi,
                 if hits.is_empty() { "no sampled point".to_string() } else { list(hits) }
             )
         } else {
             format!("window `{}`: safe for {state} in {}", w.name, list(found))
         });
     }
+    if let Some((c, why)) = &result.candidate {
+        claims.push(format!(
+            "the simulated violation of `{}` at t = {} s is no counterexample (validated replay: {why})",
+            c.unsafe_set, c.at
+        ));
+    }
     result.reason = claims.join("; ");
     result
+}
+
+/// The outer reading of a range as an interval.
+fn outer(r: &crate::check::model::Range) -> Interval {
+    let b = r.outer();
+    Interval::from_bounds(b.lo, b.hi)
+}
+
+/// Where a cell's initial states are sampled: per state (and parameter) the part of
+/// `origin` provably inside the exact initial range (its inner reading), or all of
+/// `origin` where the range holds no double (a decimal point) or they do not meet.
+fn sampling_box(plan: &ReachPlan, origin: &[Interval]) -> Vec<[f64; 2]> {
+    origin
+        .iter()
+        .zip(&plan.setup.initial)
+        .map(|(o, r)| match r.inner().and_then(|i| o.intersect(Interval::from_bounds(i.lo, i.hi))) {
+            Some(b) => [b.lo(), b.hi()],
+            None => [o.lo(), o.hi()],
+        })
+        .collect()
+}
+
+/// The start of a candidate's validated replay, per state of the analysed plan (states,
+/// then parameters): the candidate's value where it lies provably inside the exact range
+/// (clamped to the inner reading: the search samples there), or the range's outer reading
+/// where no double lies inside it (a decimal point: the replay then covers the exact one).
+fn start_box(analysed: &ReachPlan, c: &Counterexample) -> Vec<Interval> {
+    let values = c.initial.iter().chain(&c.params);
+    analysed
+        .setup
+        .initial
+        .iter()
+        .zip(values)
+        .map(|(r, v)| match r.inner() {
+            Some(i) => Interval::point(v.clamp(i.lo, i.hi)),
+            None => outer(r),
+        })
+        .collect()
+}
+
+/// The reason given with an UNSAFE verdict.
+fn unsafe_reason(plan: &ReachPlan, c: &Counterexample, how: &str) -> String {
+    match &c.proof {
+        Some(p) => format!(
+            "a trajectory {} during t in [{}, {}] s, proved by the validated replay from the initial state {:?} \
+             (candidate {how})",
+            violation_words(plan, &p.set),
+            p.entry[0],
+            p.entry[1],
+            c.initial
+        ),
+        None => format!("a simulated trajectory {} at t = {} s ({how})", violation_words(plan, &c.unsafe_set), c.at),
+    }
 }
 
 /// Trajectories sampled for the evidence of window queries.
@@ -490,6 +568,7 @@ pub fn sampled_window_hits(plan: &ReachPlan, lp: &Loop, samples: u64) -> Vec<Vec
         .iter()
         .map(|w| {
             let set = crate::sim::Set::new(&w.avoid);
+            let range = w.range.outer();
             let mut values: Vec<f64> = Vec::new();
             for s in &stats.kept {
                 for pair in s.record.states.windows(2) {
@@ -497,14 +576,14 @@ pub fn sampled_window_hits(plan: &ReachPlan, lp: &Loop, samples: u64) -> Vec<Vec
                         let f = j as f64 / 10.0;
                         let x: Vec<f64> = pair[0].iter().zip(&pair[1]).map(|(a, b)| a + (b - a) * f).collect();
                         let v = x[w.state];
-                        if set.outer_contains(&x) && w.range.lo <= v && v <= w.range.hi {
+                        if set.outer_contains(&x) && range.lo <= v && v <= range.hi {
                             values.push(v);
                         }
                     }
                 }
             }
             values.sort_by(f64::total_cmp);
-            let tol = (w.range.hi - w.range.lo) / 200.0;
+            let tol = (range.hi - range.lo) / 200.0;
             let mut out: Vec<[f64; 2]> = Vec::new();
             for v in values {
                 match out.last_mut() {
@@ -565,20 +644,24 @@ pub fn branch_names(plan: &ReachPlan, branch: &[usize]) -> Vec<String> {
     branch.iter().map(|m| names.get(*m).cloned().unwrap_or_else(|| format!("mode {m}"))).collect()
 }
 
-/// The maximal intervals of `range` that no `bad` interval meets (closed: a window's ends
-/// may touch a bad interval).
+/// The maximal intervals of `range` that no `bad` interval meets, as closed intervals of
+/// doubles: an end next to a bad interval stops one double short of it (the bad
+/// interval's own end may be bad, so the window is open there).
 pub fn safe_windows(range: Interval, bad: &[Interval]) -> Vec<[f64; 2]> {
     let mut bad: Vec<Interval> = bad.iter().filter_map(|b| b.intersect(range)).collect();
     bad.sort_by(|a, b| a.lo().total_cmp(&b.lo()).then(a.hi().total_cmp(&b.hi())));
     let mut out = Vec::new();
+    // The first double that may start a window.
     let mut from = range.lo();
     for b in bad {
         if b.lo() > from {
-            out.push([from, b.lo()]);
+            out.push([from, b.lo().next_down()]);
         }
-        from = from.max(b.hi());
+        if b.hi() >= from {
+            from = b.hi().next_up();
+        }
     }
-    if from < range.hi() {
+    if from <= range.hi() {
         out.push([from, range.hi()]);
     }
     out

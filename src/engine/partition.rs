@@ -10,7 +10,7 @@
 //! does not depend on the number of threads.
 
 use super::cell::{Cell, End, Failure, reach};
-use super::{Ctx, Stats, Why};
+use super::{Ctx, Falsifier, Stats, Why};
 use crate::numeric::Interval;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -81,8 +81,9 @@ pub struct Limits {
 }
 
 /// Runs the partition loop from the initial box, first gridded `counts[i]` ways along
-/// each state (1 for automatic partitioning).
-pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits) -> Run {
+/// each state (1 for automatic partitioning); `falsify` searches the initial states of a
+/// cell that keeps meeting a set for a validated counterexample.
+pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits, falsify: &Falsifier<'_>) -> Run {
     let horizon = ctx.plan.setup.horizon_steps;
     let d = initial.len();
     let mut out = Run { bad: vec![Vec::new(); ctx.plan.setup.windows.len()], ..Run::default() };
@@ -193,7 +194,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         if matches!(failure.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. })
                             && cell.depth > 0
                             && cell.depth.is_multiple_of(FALSIFY_EVERY)
-                            && let Some(c) = ctx.falsifier.and_then(|f| f(&cell.origin))
+                            && let Some(c) = falsify(&cell.origin)
                         {
                             out.found = Some(c);
                             out.rounds.push(round);
@@ -203,7 +204,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         let can_split = failure.why.splits()
                             && cell.depth < limits.max_depth
                             && out.stats.cells + next.len() + 2 <= limits.max_cells
-                            && cell.bounds.get(failure.dim).is_some_and(|b| b.width_up() > 0.0);
+                            && cell.bounds.get(failure.dim).is_some_and(|b| super::cell::splittable(*b));
                         let late = failure.why.splits() && progress >= 1 && cell.steps > 1;
                         if late && !(can_split && cell.depth < limits.late_splits) {
                             // Over-approximation that grew over the steps and did not yield
@@ -272,7 +273,7 @@ fn bisect(cell: &Cell, dim: usize) -> [Cell; 2] {
 fn capped(counts: &[usize], boxes: &[(Vec<Interval>, Vec<Interval>)]) -> Vec<usize> {
     let hull = hull_of(boxes);
     let mut c: Vec<usize> =
-        counts.iter().zip(&hull).map(|(n, h)| if h.width_up() > 0.0 { (*n).max(1) } else { 1 }).collect();
+        counts.iter().zip(&hull).map(|(n, h)| if super::cell::splittable(*h) { (*n).max(1) } else { 1 }).collect();
     while c.iter().product::<usize>() > MAX_GRID {
         let (i, _) = c.iter().enumerate().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0))).unwrap_or((0, &1));
         c[i] = c[i].div_ceil(2);
@@ -299,7 +300,7 @@ pub(crate) fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -
     let edges: Vec<Vec<f64>> = (0..d)
         .map(|i| {
             let (lo, hi) = (hull[i].lo(), hull[i].hi());
-            let n = if hull[i].width_up() > 0.0 { counts.get(i).copied().unwrap_or(1).max(1) } else { 1 };
+            let n = if super::cell::splittable(hull[i]) { counts.get(i).copied().unwrap_or(1).max(1) } else { 1 };
             (0..=n)
                 .map(|j| {
                     if j == 0 {

@@ -63,12 +63,23 @@ pub fn box_may_meet(set: &SetPlan, b: &[Interval]) -> bool {
 /// The segment models restricted to the `k`-th of `pieces` equal parts of its time
 /// variable `tau` (the last variable).
 pub fn time_piece(models: &[TaylorModel], k: usize, pieces: usize) -> Option<Vec<TaylorModel>> {
-    let tau = models.first()?.nvars().checked_sub(1)?;
     let n = pieces as f64;
     let lo = -1.0 + 2.0 * k as f64 / n;
     let hi = if k + 1 == pieces { 1.0 } else { -1.0 + 2.0 * (k + 1) as f64 / n };
     // Neighbours compute their shared end with the same expression, so the pieces cover
     // [-1, 1] without gaps.
-    let piece = Interval::from_bounds(lo.max(-1.0), hi.min(1.0));
+    tau_piece(models, Interval::from_bounds(lo.max(-1.0), hi.min(1.0)))
+}
+
+/// The segment models with their time variable `tau` (the last) restricted to `piece`
+/// (inside `[-1, 1]`).
+pub fn tau_piece(models: &[TaylorModel], piece: Interval) -> Option<Vec<TaylorModel>> {
+    let tau = models.first()?.nvars().checked_sub(1)?;
     models.iter().map(|m| m.substitute(tau, piece).ok()).collect()
+}
+
+/// Whether the modelled set lies outside `set` for every admissible reading of its
+/// coefficients (some constraint fails at every point): the exact set is surely missed.
+pub fn surely_outside(set: &SetPlan, x: &[TaylorModel]) -> bool {
+    !may_meet(set, x)
 }

@@ -14,6 +14,9 @@ pub mod interval;
 pub mod rounding;
 pub mod taylor;
 
-pub use flow::{Expr, FlowError, FlowSettings, Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until};
+pub use flow::{
+    Chunking, Expr, FlowError, FlowSettings, Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until,
+    flowpipe_wrapped,
+};
 pub use interval::{DivByZero, DomainError, Interval, IntervalError};
 pub use taylor::{Polynomial, TaylorModel, TmError, Univariate};

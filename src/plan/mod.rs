@@ -6,7 +6,7 @@
 //! renumbered to the ones this plan's planner uses.
 
 use crate::check::model::{
-    Bounds, Control, Expectation, Expr, LinearConstraint, LinearSet, Method, Model, Origin, Partition, Trigger,
+    Bounds, Control, Expectation, Expr, LinearConstraint, LinearSet, Method, Model, Origin, Partition, Range, Trigger,
 };
 use crate::check::netfile::{Activation, NetFormat};
 use crate::diag::SourceMap;
@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The version of the plan schema (`docs/plan.md`).
-pub const PLAN_VERSION: u32 = 1;
+pub const PLAN_VERSION: u32 = 2;
 
 /// What `hnnc plan` writes: every verify block of the root file, in source order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,15 +58,16 @@ pub struct VarPlan {
 pub struct InputPlan {
     pub name: String,
     pub unit: Option<String>,
-    /// Saturation bounds applied to the planner's output; `null` for none.
-    pub bounds: Option<Bounds>,
+    /// Saturation bounds applied to the planner's output (each end the interval holding
+    /// its exact value); `null` for none.
+    pub bounds: Option<Range>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamPlan {
     pub name: String,
     pub unit: Option<String>,
-    pub range: Bounds,
+    pub range: Range,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,14 +133,14 @@ pub struct ReachObligation {
 pub struct WindowPlan {
     pub name: String,
     pub state: usize,
-    pub range: Bounds,
+    pub range: Range,
     pub avoid: SetPlan,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioPlan {
-    /// One interval per state.
-    pub initial: Vec<Bounds>,
+    /// One range per state (each end the interval holding its exact value).
+    pub initial: Vec<Range>,
     pub updates: Vec<UpdatePlan>,
     #[serde(rename = "unsafe")]
     pub unsafe_sets: Vec<SetPlan>,

@@ -45,8 +45,20 @@ pub struct UnknownReport {
     pub t: [f64; 2],
     pub branch: Vec<String>,
     pub cell: Vec<[f64; 2]>,
+    /// The cell's parameter ranges (omitted for a system without parameters).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<[f64; 2]>,
     pub why: String,
     pub stopped: String,
+}
+
+/// A simulated violation that the validated replay could not confirm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateReport {
+    #[serde(flatten)]
+    pub trajectory: Counterexample,
+    /// Why the validated replay did not confirm it.
+    pub why: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,6 +109,9 @@ pub struct BlockReport {
     /// state; evidence from plain simulation, not a proof).
     pub window_sampled: Vec<[f64; 2]>,
     pub unknown: Option<UnknownReport>,
+    /// A simulated violation the validated replay could not confirm (omitted when none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidate: Option<CandidateReport>,
     pub tuning: TuningReport,
 }
 
@@ -111,8 +126,16 @@ pub fn expect_text(plan: &ReachPlan, e: &Expectation) -> String {
         Expectation::Safe => "safe".into(),
         Expectation::Unsafe => "unsafe".into(),
         Expectation::Unknown => "unknown".into(),
-        Expectation::NoWindow { window } if plan.setup.windows.len() > 1 => format!("no window {}", name(*window)),
-        Expectation::NoWindow { .. } => "no window".into(),
+        Expectation::NoWindow { window, holding } => {
+            let mut s = "no window".to_string();
+            if plan.setup.windows.len() > 1 {
+                s += &format!(" {}", name(*window));
+            }
+            if let Some([a, b]) = holding {
+                s += &format!(" [{a}, {b}]");
+            }
+            s
+        }
         Expectation::Window { window, lo, hi } if plan.setup.windows.len() > 1 => {
             format!("window {} [{lo}, {hi}]", name(*window))
         }
@@ -127,7 +150,10 @@ pub fn met(e: &Expectation, r: &BlockResult) -> bool {
         Expectation::Safe => r.verdict == Verdict::Safe,
         Expectation::Unsafe => r.verdict == Verdict::Unsafe,
         Expectation::Unknown => r.verdict == Verdict::Unknown,
-        Expectation::NoWindow { window } => r.windows.get(*window).is_none_or(|w| w.is_empty()),
+        Expectation::NoWindow { window, holding: None } => r.windows.get(*window).is_none_or(|w| w.is_empty()),
+        Expectation::NoWindow { window, holding: Some([a, b]) } => {
+            r.windows.get(*window).is_none_or(|ws| !ws.iter().any(|w| w[0] <= *a && *b <= w[1]))
+        }
         Expectation::Window { window, lo, hi } => {
             r.windows.get(*window).is_some_and(|ws| ws.iter().any(|w| w[0] <= *lo && *hi <= w[1]))
         }
@@ -138,7 +164,7 @@ pub fn met(e: &Expectation, r: &BlockResult) -> bool {
 pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let names = |b: &[usize]| branch_names(plan, b);
     let window = match &plan.settings.expect {
-        Some(Expectation::Window { window, .. } | Expectation::NoWindow { window }) => *window,
+        Some(Expectation::Window { window, .. } | Expectation::NoWindow { window, .. }) => *window,
         _ => 0,
     };
     let mut branches: Vec<&Vec<usize>> = r.flowpipe.iter().map(|e| &e.branch).collect();
@@ -180,9 +206,11 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
             t: pair(u.time),
             branch: names(&u.branch),
             cell: u.cell.iter().map(|b| pair(*b)).collect(),
+            params: u.params.iter().map(|b| pair(*b)).collect(),
             why: u.why.to_string(),
             stopped: u.stopped.clone(),
         }),
+        candidate: r.candidate.as_ref().map(|(c, why)| CandidateReport { trajectory: c.clone(), why: why.clone() }),
         tuning: TuningReport {
             method: r.tuning.method.clone(),
             order: r.tuning.order,

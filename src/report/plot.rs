@@ -182,7 +182,7 @@ fn phases(plan: &ReachPlan) -> Vec<(usize, Vec<Option<f64>>)> {
     let mut known: Vec<Option<f64>> = (0..n)
         .map(|i| {
             let still = plan.system.flow.get(i).and_then(point) == Some(0.0);
-            let init = plan.setup.initial.get(i).filter(|b| b.lo == b.hi).map(|b| b.lo);
+            let init = plan.setup.initial.get(i).map(|r| r.outer()).filter(|b| b.lo == b.hi).map(|b| b.lo);
             let constant_updates =
                 plan.setup.updates.iter().flat_map(|u| &u.assign).all(|a| a.state != i || point(&a.value).is_some());
             if still && constant_updates { init } else { None }
@@ -365,7 +365,7 @@ pub fn svg(
             }
         }
     }
-    let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|b| [b.lo, b.hi]).collect();
+    let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|r| [r.lo.lo, r.hi.hi]).collect();
     let horizon = plan.setup.horizon_steps as f64 * plan.controller.period.hi;
     for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
         if let Some(r) = span_of(a, [0.0, 0.0], &initial) {
@@ -450,11 +450,12 @@ pub fn svg(
     // The sets windows avoid, inside the window's range (the paper's parallelogram).
     let mut avoid_shapes: Vec<Shape> = Vec::new();
     for w in &plan.setup.windows {
+        let wr = w.range.outer();
         let mut range = Vec::new();
         for (axis, a, b) in [(ax, 1.0, 0.0), (ay, 0.0, 1.0)] {
             if axis == Axis::State(w.state) {
-                range.push(HalfPlane { a, b, c: w.range.hi });
-                range.push(HalfPlane { a: -a, b: -b, c: -w.range.lo });
+                range.push(HalfPlane { a, b, c: wr.hi });
+                range.push(HalfPlane { a: -a, b: -b, c: -wr.lo });
                 break;
             }
         }
@@ -471,10 +472,11 @@ pub fn svg(
             continue;
         }
         let name = plan.system.states.get(w.state).map_or("?", |s| s.name.as_str());
+        let wr = w.range.outer();
         bands.push((
-            format!("window {}: {name} in [{}, {}]", w.name, w.range.lo, w.range.hi),
+            format!("window {}: {name} in [{}, {}]", w.name, wr.lo, wr.hi),
             a,
-            [w.range.lo, w.range.hi],
+            [wr.lo, wr.hi],
             WINDOW.mix(0.12),
         ));
         if block.window.as_deref() == Some(w.name.as_str()) {

@@ -172,6 +172,13 @@ fn affine(e: &Expr) -> Option<Affine> {
     }
 }
 
+/// Where a range is sampled: its inner reading (doubles provably inside the exact range),
+/// or, for a range that holds no double (a decimal point like `= 0.1`), its outer one.
+pub fn sample_range(r: &crate::check::model::Range) -> (f64, f64) {
+    let b = r.inner().unwrap_or_else(|| r.outer());
+    (b.lo, b.hi)
+}
+
 /// Longest dependency chain of a strictly acyclic linear part, `None` when cyclic.
 fn longest_chain(n: usize, a: &[(usize, usize, f64)]) -> Option<usize> {
     // depth[i]: longest chain ending at i; 3-colour DFS over "i depends on j".
@@ -292,13 +299,18 @@ impl Loop {
         updates.sort_by_key(|u| u.step);
 
         let flow = compile_flow(&mut c, &sys.flow, ns)?;
-        let input_bounds =
-            sys.inputs.iter().map(|i| i.bounds.map_or((f64::NEG_INFINITY, f64::INFINITY), |b| (b.lo, b.hi))).collect();
-        let mut sample_box: Vec<(f64, f64)> = plan.setup.initial.iter().map(|b| (b.lo, b.hi)).collect();
+        let input_bounds = sys
+            .inputs
+            .iter()
+            .map(|i| {
+                i.bounds.map_or((f64::NEG_INFINITY, f64::INFINITY), |b| (mid(b.lo.lo, b.lo.hi), mid(b.hi.lo, b.hi.hi)))
+            })
+            .collect();
+        let mut sample_box: Vec<(f64, f64)> = plan.setup.initial.iter().map(sample_range).collect();
         if sample_box.len() != ns {
             return Err(CompileError(format!("the initial set has {} intervals for {ns} states", sample_box.len())));
         }
-        sample_box.extend(sys.params.iter().map(|p| (p.range.lo, p.range.hi)));
+        sample_box.extend(sys.params.iter().map(|p| sample_range(&p.range)));
         let check_set = |s: &Set| {
             if s.constraints.iter().flat_map(|c| &c.terms).any(|t| t.0 >= ns) {
                 Err(CompileError(format!("set `{}` reads a state that the system does not have", s.name)))

@@ -1,5 +1,7 @@
 //! Falsification for the engine: sampling of a cell, then coordinate descent on the
-//! margin to the nearest unsafe set, and a plain re-simulation of whatever it finds.
+//! margin to the nearest unsafe set, a plain re-simulation of whatever it finds, and the
+//! caller's validation of each candidate (the engine's validated replay: a simulated
+//! trajectory is only a candidate).
 
 use super::closed::{Loop, VIOLATED};
 use super::prog::{CompileError, LANES};
@@ -33,7 +35,8 @@ fn past(deadline: Option<std::time::Instant>) -> bool {
 }
 
 /// A trajectory that enters an unsafe set (or misses a reach target), confirmed by plain
-/// re-simulation. Field names follow the report format (`docs/formats.md`).
+/// re-simulation, with the validated replay's proof once the engine has one. Field names
+/// follow the report format (`docs/report.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Counterexample {
     pub initial: Vec<f64>,
@@ -45,12 +48,42 @@ pub struct Counterexample {
     #[serde(rename = "unsafe")]
     pub unsafe_set: String,
     pub at: f64,
+    /// The validated replay's evidence (`null` for a candidate it could not confirm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proof: Option<Proof>,
 }
 
+/// What the validated replay proved: every trajectory from `start` (per state, then per
+/// parameter: a point, or the tightest interval around a decimal that no double equals)
+/// is inside the unsafe set at every time of `entry` (or, for a reach target, outside it
+/// at `entry`), with its state in `state` there.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Proof {
+    /// The set entered (or the reach target missed); it may differ from the simulation's.
+    pub set: String,
+    pub start: Vec<[f64; 2]>,
+    pub entry: [f64; 2],
+    pub state: Vec<[f64; 2]>,
+}
+
+/// Validates a candidate (`Err` says why it could not be confirmed).
+pub type Validator<'a> = dyn Fn(&Counterexample) -> Result<Proof, String> + Sync + 'a;
+
+/// What a search found: a validated counterexample, or else the first candidate that
+/// could not be validated and why.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Search {
+    pub found: Option<Counterexample>,
+    pub unconfirmed: Option<(Counterexample, String)>,
+}
+
+/// Candidates one search validates at most (each validation is a validated replay).
+pub const MAX_VALIDATIONS: usize = 8;
+
 /// Searches the box `cell` of initial states (parameters over their whole ranges) for a
-/// counterexample of the plan. `None` also when the plan cannot be compiled for
-/// simulation: callers that falsify many cells should compile once with [`Loop::new`]
-/// (which reports why) and call [`falsify_loop`].
+/// counterexample of the plan, confirmed by plain re-simulation only. `None` also when
+/// the plan cannot be compiled for simulation: callers that falsify many cells should
+/// compile once with [`Loop::new`] (which reports why) and call [`falsify_loop`].
 pub fn falsify(
     plan: &ReachPlan,
     nets: &[crate::nn::Network],
@@ -58,17 +91,48 @@ pub fn falsify(
     budget: Budget,
 ) -> Option<Counterexample> {
     let lp: Result<Loop, CompileError> = Loop::new(plan, nets);
-    falsify_loop(&lp.ok()?, cell, budget)
+    falsify_loop(&lp.ok()?, cell, budget, None).found
 }
 
-/// [`falsify`] on an already compiled loop.
-pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Counterexample> {
+/// [`falsify`] on an already compiled loop. `cell` gives the states' box, optionally
+/// followed by the parameters' (else their whole sampled ranges). With `validate`, a
+/// candidate counts only once it validates; at most [`MAX_VALIDATIONS`] are tried.
+pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Option<&Validator<'_>>) -> Search {
+    let mut search = Search::default();
+    let mut tried = 0usize;
     let mut bounds: Vec<(f64, f64)> = cell.iter().map(|c| (c[0], c[1])).collect();
-    bounds.truncate(lp.states);
     if bounds.len() < lp.states {
-        return None;
+        return search;
     }
-    bounds.extend_from_slice(&lp.sample_box[lp.states..]);
+    if bounds.len() != lp.sample_box.len() {
+        bounds.truncate(lp.states);
+        bounds.extend_from_slice(&lp.sample_box[lp.states..]);
+    }
+    // One candidate: re-simulated, then validated. `Some(true)` ends the search.
+    let mut consider = |p: &[f64], search: &mut Search| -> bool {
+        let Some(mut c) = confirm(lp, p) else { return false };
+        let Some(v) = validate else {
+            search.found = Some(c);
+            return true;
+        };
+        if tried >= MAX_VALIDATIONS {
+            return false;
+        }
+        tried += 1;
+        match v(&c) {
+            Ok(proof) => {
+                c.proof = Some(proof);
+                search.found = Some(c);
+                true
+            }
+            Err(why) => {
+                if search.unconfirmed.is_none() {
+                    search.unconfirmed = Some((c, why));
+                }
+                false
+            }
+        }
+    };
     let sampler = Sampler::new(bounds.clone(), budget.seed);
     let dim = sampler.dim();
     let mut b = lp.batch();
@@ -78,7 +142,7 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
     let mut first = 0u64;
     while first < budget.samples {
         if past(budget.deadline) {
-            return None;
+            return search;
         }
         let n = ((budget.samples - first) as usize).min(LANES);
         for l in 0..n {
@@ -87,10 +151,8 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
         lp.run(&mut b, &starts[..n * dim], n, true, None);
         for l in 0..n {
             let p = &starts[l * dim..(l + 1) * dim];
-            if b.status[l] == VIOLATED {
-                if let Some(c) = confirm(lp, p) {
-                    return Some(c);
-                }
+            if b.status[l] == VIOLATED && consider(p, &mut search) {
+                return search;
             }
             let m = b.rob[l];
             if best.len() < budget.starts.max(1) || best.last().is_some_and(|w| m < w.0) {
@@ -103,14 +165,14 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
     }
     let free: Vec<usize> = sampler.free_axes().to_vec();
     if free.is_empty() {
-        return None;
+        return search;
     }
     for (m0, _, p0) in best.into_iter().take(budget.starts) {
         let (mut x, mut mx) = (p0, m0);
         let mut step: Vec<f64> = (0..dim).map(|j| 0.25 * (bounds[j].1 - bounds[j].0)).collect();
         for _ in 0..budget.local_steps {
             if past(budget.deadline) {
-                return None;
+                return search;
             }
             // Every neighbour x +- step_j e_j, in batches of LANES.
             let cands: Vec<Vec<f64>> = free
@@ -129,10 +191,8 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
                 }
                 lp.run(&mut b, &starts[..chunk.len() * dim], chunk.len(), true, None);
                 for (l, y) in chunk.iter().enumerate() {
-                    if b.status[l] == VIOLATED {
-                        if let Some(c) = confirm(lp, y) {
-                            return Some(c);
-                        }
+                    if b.status[l] == VIOLATED && consider(y, &mut search) {
+                        return search;
                     }
                     let m = b.rob[l];
                     if m < improved.as_ref().map_or(mx, |i| i.0) {
@@ -149,7 +209,7 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget) -> Option<Coun
             }
         }
     }
-    None
+    search
 }
 
 /// Plain re-simulation of one start; the counterexample only if it violates again.
@@ -165,5 +225,6 @@ fn confirm(lp: &Loop, start: &[f64]) -> Option<Counterexample> {
         states: rec.states,
         unsafe_set: set,
         at: v.at,
+        proof: None,
     })
 }

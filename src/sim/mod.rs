@@ -20,7 +20,7 @@ mod sets;
 mod tests;
 
 pub use closed::{Batch, DEFAULT_SUBSTEPS, DONE, Kind, Loop, OFF, RUNNING, Record, VIOLATED, Violation};
-pub use falsify::{Budget, Counterexample, falsify, falsify_loop};
+pub use falsify::{Budget, Counterexample, MAX_VALIDATIONS, Proof, Search, Validator, falsify, falsify_loop};
 pub use prog::{CompileError, LANES, mid};
 pub use run::{BlockStats, Found, MAX_WRITTEN, Sampled, load_networks, replay, sample_block, simulate_command};
 pub use sample::{MAX_CORNER_AXES, Sampler, splitmix64, uniform};

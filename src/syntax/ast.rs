@@ -340,7 +340,8 @@ pub enum Expect {
     Safe,
     Unsafe,
     Unknown,
-    NoWindow,
+    /// `no window [NAME] [[a, b]]`: no safe window at all, or none holding `[a, b]`.
+    NoWindow(Option<Name>, Option<Box<Interval>>),
     Window(Option<Name>, Box<Interval>),
 }
 

@@ -816,7 +816,15 @@ impl Builder<'_> {
                     Rule::expect_safe => Expect::Safe,
                     Rule::expect_unsafe => Expect::Unsafe,
                     Rule::expect_unknown => Expect::Unknown,
-                    Rule::expect_no_window => Expect::NoWindow,
+                    Rule::expect_no_window => {
+                        let mut ek = Kids::of(e);
+                        let name = ek.next_if(Rule::ident).map(|n| self.name_of(&n));
+                        let range = match ek.next() {
+                            Some(i) => Some(Box::new(self.interval(i)?)),
+                            None => None,
+                        };
+                        Expect::NoWindow(name, range)
+                    }
                     _ => {
                         let espan = self.span(&e);
                         let mut ek = Kids::of(e);

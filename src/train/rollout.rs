@@ -140,7 +140,7 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
         .updates
         .iter()
         .filter_map(|u| {
-            let start = sc.initial.get(u.clock).map_or(0.0, |b| mid(*b));
+            let start = sc.initial.get(u.clock).map_or(0.0, |b| mid(b.lo));
             let k = ((mid(u.time) - start) / period).round();
             (k >= 0.0 && (k as usize) < horizon).then_some((k as usize, u))
         })
@@ -164,7 +164,7 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
     for i in 0..t.samples {
         let mut x: Vec<f64> = (0..ns)
             .map(|j| {
-                let b = sc.initial.get(j).copied().unwrap_or(Bounds::point(0.0));
+                let b = sc.initial.get(j).map_or(Bounds::point(0.0), |r| r.outer());
                 b.lo + (b.hi - b.lo) * crate::sim::uniform(t.seed, i, j as u64)
             })
             .collect();
@@ -172,7 +172,10 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             .params
             .iter()
             .enumerate()
-            .map(|(j, q)| q.range.lo + (q.range.hi - q.range.lo) * crate::sim::uniform(t.seed, i, (ns + j) as u64))
+            .map(|(j, q)| {
+                let r = q.range.outer();
+                r.lo + (r.hi - r.lo) * crate::sim::uniform(t.seed, i, (ns + j) as u64)
+            })
             .collect();
         let mut mode: Option<usize> = None;
         for k in 0..horizon {
@@ -215,7 +218,7 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             }
             for (j, iv) in sys.inputs.iter().enumerate() {
                 if let Some(b) = iv.bounds {
-                    u[j] = u[j].max(b.lo).min(b.hi);
+                    u[j] = u[j].max(mid(b.lo)).min(mid(b.hi));
                 }
             }
             if x.iter().chain(&u).any(|v| !v.is_finite()) {

@@ -83,6 +83,22 @@ impl Expr {
         self.apply(Univariate::Tanh)
     }
 
+    /// The expression with input `u_j` read as state `x_(offset + j)`.
+    pub fn inputs_as_states(&self, offset: usize) -> Expr {
+        let b = |a: &Expr| Box::new(a.inputs_as_states(offset));
+        match self {
+            Expr::Input(j) => Expr::State(offset + j),
+            Expr::Const(_) | Expr::Range(_) | Expr::State(_) | Expr::Param(_) => self.clone(),
+            Expr::Neg(a) => Expr::Neg(b(a)),
+            Expr::Pow(a, n) => Expr::Pow(b(a), *n),
+            Expr::Apply(f, a) => Expr::Apply(*f, b(a)),
+            Expr::Add(x, y) => Expr::Add(b(x), b(y)),
+            Expr::Sub(x, y) => Expr::Sub(b(x), b(y)),
+            Expr::Mul(x, y) => Expr::Mul(b(x), b(y)),
+            Expr::Div(x, y) => Expr::Div(b(x), b(y)),
+        }
+    }
+
     /// Largest state, input and parameter index used, plus one each.
     pub fn arity(&self) -> (usize, usize, usize) {
         match self {

@@ -11,7 +11,9 @@ mod expr;
 mod picard;
 mod pipe;
 mod settings;
+mod wrapped;
 
 pub use expr::Expr;
 pub use pipe::{Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until};
 pub use settings::{FlowError, FlowSettings};
+pub use wrapped::{Chunking, flowpipe_wrapped};

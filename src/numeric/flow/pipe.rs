@@ -27,8 +27,8 @@ pub struct Segment {
     pub start: f64,
     /// Exact length of the sub-step.
     pub step: f64,
-    /// Models of the state over the sub-step in the cell variables plus a last variable
-    /// `tau in [-1, 1]`, with time `t = start + step (tau + 1) / 2`: for every cell point
+    /// Models of the state over the sub-step in the cell variables (for a wrapped
+    /// flowpipe, the wrap's variables) plus a last variable `tau in [-1, 1]`, with time `t = start + step (tau + 1) / 2`: for every cell point
     /// `z`, every solution from the initial models at `z` satisfies
     /// `x_i(t) in models[i](z, tau)`.
     pub models: Vec<TaylorModel>,

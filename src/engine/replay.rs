@@ -1,0 +1,149 @@
+//! The validated replay of a counterexample candidate: the closed loop from one start
+//! (a point, or the tightest interval around a decimal no double equals), computed with
+//! the engine's own enclosures (the same updates, mode choice, control law and validated
+//! integrator as `cell.rs`), until the enclosure of that single trajectory lies provably
+//! inside an unsafe set, or provably outside a reach target at its time. Only then is the
+//! candidate a counterexample: every trajectory from the start violates, so the exact one
+//! does, whatever the floating-point simulation that proposed it computed.
+
+use super::cell::{control_inputs, instant, step_modes};
+use super::lower::Eval;
+use super::sets::{box_may_meet, may_meet, surely_inside, surely_outside, tau_piece};
+use super::{Ctx, Why};
+use crate::numeric::taylor::shrink_wrap;
+use crate::numeric::{Chunking, FlowSettings, Input, Interval, Segment, TaylorModel, flowpipe_wrapped};
+use crate::plan::SetPlan;
+use crate::sim::Proof;
+
+/// Bisections of a sub-step's time when looking for the first piece inside a set.
+const ENTRY_DEPTH: u32 = 30;
+/// Pieces examined per sub-step and set before the search gives up.
+const ENTRY_PIECES: usize = 4096;
+/// A control period is cut into at most this many chunks (a power of two).
+const MAX_CHUNKS: u64 = 1 << 16;
+/// A chunk's remainder relative to the state's scale (`numeric::Chunking`).
+const CHUNK_ACCURACY: f64 = 1e-3;
+
+/// Replays the closed loop of `ctx` from `start` (one interval per state of the analysed
+/// plan: states, then parameters) and returns the proof of a violation, or why none was
+/// proved.
+pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
+    let plan = ctx.plan;
+    let mut x = TaylorModel::from_box(start, ctx.order).map_err(|e| e.to_string())?;
+    let mut mode: Option<usize> = None;
+    let horizon = plan.setup.horizon_steps;
+    let proof = |set: &SetPlan, entry: Interval, state: &[Interval]| Proof {
+        set: set.name.clone(),
+        start: start.iter().map(|b| [b.lo(), b.hi()]).collect(),
+        entry: [entry.lo(), entry.hi()],
+        state: state.iter().take(plan.system.states.len()).map(|b| [b.lo(), b.hi()]).collect(),
+    };
+    let bounds = |x: &[TaylorModel]| x.iter().map(TaylorModel::bound).collect::<Vec<_>>();
+    for k in 0..=horizon {
+        if ctx.out_of_time() {
+            return Err("the time limit was reached during the validated replay".into());
+        }
+        let t = ctx.step_time(k);
+        if let Some(r) = plan.setup.reach.iter().find(|r| r.step == k && surely_outside(&r.set, &x)) {
+            return Ok(proof(&r.set, t, &bounds(&x)));
+        }
+        if k == horizon {
+            break;
+        }
+        let at = instant(ctx, k, &x).map_err(|w| w.to_string())?;
+        for (s, due) in [(&at.before, k == 0), (&at.after, k == 0 || at.updated)] {
+            if let Some(u) = plan.setup.unsafe_sets.iter().find(|u| due && surely_inside(u, s)) {
+                return Ok(proof(u, t, &bounds(s)));
+            }
+        }
+        x = at.after;
+        if let Some(g) = plan.setup.goals.iter().find(|g| may_meet(g, &x)) {
+            return Err(format!(
+                "the validated trajectory may be inside goal `{}` at t = {} s, where it would end",
+                g.name,
+                t.mid()
+            ));
+        }
+        let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
+        let modes = step_modes(ctx, &eval, k, mode).map_err(|w| w.to_string())?;
+        let [m] = modes.as_slice() else {
+            return Err(format!("the behavior layer's choice at t = {} s is not decided by the enclosure", t.mid()));
+        };
+        mode = *m;
+        let (inputs, x0) = control_inputs(ctx, &eval, &x, mode).map_err(|w| w.to_string())?;
+        let (end, entry) = flow(ctx, &x0, &inputs, t)?;
+        if let Some((u, entry, state)) = entry {
+            return Ok(proof(u, entry, &state));
+        }
+        x = end;
+    }
+    Err("the enclosure of the trajectory was never provably inside an unsafe set".into())
+}
+
+/// The first unsafe set the replay proved entered, with when and the state's box there.
+type Entered<'p> = Option<(&'p SetPlan, Interval, Vec<Interval>)>;
+
+/// One control period of the replay from `x0` (starting at `t`): the validated
+/// integrator in chunks with shrink wrapping between them (`numeric::flowpipe_wrapped`),
+/// so a stiff plant is followed with steps as small as it needs and the remainder of the
+/// single trajectory contracts with the dynamics. Returns the state at the period's end,
+/// or the first unsafe set proved entered.
+fn flow<'p>(
+    ctx: &Ctx<'p>,
+    x0: &[TaylorModel],
+    inputs: &[Input],
+    t: Interval,
+) -> Result<(Vec<TaylorModel>, Entered<'p>), String> {
+    // The replay follows one trajectory, which may decay to tiny values: no coefficient
+    // is swept into the remainder for being small in absolute terms.
+    let settings = FlowSettings { cutoff: 0.0, ..ctx.settings.clone() };
+    let chunking = Chunking { max_chunks: MAX_CHUNKS, accuracy: CHUNK_ACCURACY };
+    let fp = flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &settings, &chunking)
+        .map_err(|e| Why::Flow(e.to_string()).to_string())?;
+    for seg in &fp.segments {
+        for u in &ctx.plan.setup.unsafe_sets {
+            if box_may_meet(u, &seg.hull)
+                && let Some((entry, state)) = first_inside(u, seg, t)
+            {
+                return Ok((fp.end, Some((u, entry, state))));
+            }
+        }
+    }
+    Ok((shrink_wrap(&fp.end).unwrap_or(fp.end), None))
+}
+
+/// The earliest time piece of `seg` (bisection of its time, depth first, earliest first)
+/// on which the enclosure lies inside `set`: its absolute time (the segment starts `t0`
+/// after the control step) and the state's box there.
+fn first_inside(set: &SetPlan, seg: &Segment, t0: Interval) -> Option<(Interval, Vec<Interval>)> {
+    let mut stack = vec![(Interval::UNIT, 0u32)];
+    let mut examined = 0usize;
+    while let Some((piece, depth)) = stack.pop() {
+        examined += 1;
+        if examined > ENTRY_PIECES {
+            return None;
+        }
+        let part = tau_piece(&seg.models, piece)?;
+        if !may_meet(set, &part) {
+            continue;
+        }
+        if surely_inside(set, &part) {
+            return Some((t0 + piece_time(seg, piece), part.iter().map(TaylorModel::bound).collect()));
+        }
+        if depth < ENTRY_DEPTH {
+            let m = piece.mid();
+            stack.push((Interval::from_bounds(m, piece.hi()), depth + 1));
+            stack.push((Interval::from_bounds(piece.lo(), m), depth + 1));
+        }
+    }
+    None
+}
+
+/// The times (relative to the control step) of the segment's `tau` piece: the segment
+/// starts at some `T` in `[t.lo, t.hi - step]` and `tau` maps to `T + step (tau + 1) / 2`.
+fn piece_time(seg: &Segment, piece: Interval) -> Interval {
+    let d = Interval::point(seg.step);
+    let start = Interval::from_bounds(seg.t.lo(), (Interval::point(seg.t.hi()) - d).hi().max(seg.t.lo()));
+    let offset = (piece + Interval::ONE) * d * Interval::point(0.5);
+    (start + offset).intersect(seg.t).unwrap_or(seg.t)
+}

@@ -1,0 +1,133 @@
+//! A flowpipe in chunks with shrink wrapping between them, for plants whose interval
+//! remainder would wrap over many sub-steps. Over `n` sub-steps of `x' = -L x` an
+//! interval remainder `J` becomes `J (1 - L delta)^-n`, about `e^(L t)`: a stiff plant
+//! (or a long period) makes it explode although the dynamics contract. Here each chunk
+//! of the control step is a single sub-step, after which the remainder is absorbed into
+//! the domain of the polynomials (`taylor::shrink_wrap`), so the next chunk carries it
+//! through the dynamics and contraction contracts it; where the wrap is declined (an
+//! ill-conditioned linear part, as when a state's dependence on its start has decayed),
+//! the models' box becomes the next chunk's domain.
+//!
+//! The inputs become states with derivative 0 for the whole step (their models join the
+//! wrap), so re-parametrising the domain never breaks the dependence of an input on the
+//! state: the wrap keeps the set of `(state, input)` pairs. Chunk `j` of `n` starts at
+//! `j (h / n)` for the exact step `h`; refining to `2 n` chunks mid-way keeps
+//! `j (h / n) + (n - j) (h / n) = h`, so the end models hold the state at time `h`.
+
+use super::expr::Expr;
+use super::pipe::{Flowpipe, Input, Segment, flowpipe_until};
+use super::settings::{FlowError, FlowSettings};
+use crate::numeric::interval::Interval;
+use crate::numeric::rounding::sub_up;
+use crate::numeric::taylor::{MAX_VARS, TaylorModel, shrink_wrap};
+
+/// How finely a wrapped flowpipe may cut a step and how accurate each chunk must be.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chunking {
+    /// Most chunks per step (a power of two).
+    pub max_chunks: u64,
+    /// A chunk is accepted when its remainder is at most `accuracy` times the state's
+    /// scale (its width plus 1e-6 of its magnitude, not less than 1e-12 of the start's),
+    /// else it is halved; well below (1/1000 of that) the next chunk doubles.
+    pub accuracy: f64,
+}
+
+/// [`flowpipe_until`] in chunks with shrink wrapping between them. Same claim: the
+/// segments enclose every solution from `init` for every input in `inputs` and
+/// parameter in `params` over their times, the end encloses it at every time in `h`.
+/// The segment models have variables beyond the cell's (the wrap's), then time last.
+pub fn flowpipe_wrapped(
+    rhs: &[Expr],
+    init: &[TaylorModel],
+    inputs: &[Input],
+    params: &[Interval],
+    h: Interval,
+    settings: &FlowSettings,
+    chunking: &Chunking,
+) -> Result<Flowpipe, FlowError> {
+    let ns = init.len();
+    let ncell = init.first().map_or(0, TaylorModel::nvars);
+    let d = ns + inputs.len();
+    if d < ncell || d + 1 + params.len() > MAX_VARS {
+        return Err(FlowError::Dimension { expected: MAX_VARS, got: d + 1 + params.len(), what: "wrapped variables" });
+    }
+    // States, then the inputs as states (der = 0), over d variables: the cell's, then
+    // one fresh variable per interval input, the rest free for the wrap.
+    let mut y: Vec<TaylorModel> = init.iter().map(|m| m.extend_vars(d)).collect::<Result<_, _>>()?;
+    for (j, u) in inputs.iter().enumerate() {
+        y.push(match u {
+            Input::Model(m) => m.extend_vars(d)?,
+            Input::Interval(iv) => {
+                let mid = iv.mid();
+                let rad = sub_up(iv.hi(), mid).max(sub_up(mid, iv.lo()));
+                TaylorModel::variable(d, init.first().map_or(1, TaylorModel::order), ncell + j)?
+                    .mul_scalar(rad)
+                    .add_interval(Interval::point(mid))
+            }
+        });
+    }
+    let ext: Vec<Expr> =
+        rhs.iter().map(|f| f.inputs_as_states(ns)).chain((0..inputs.len()).map(|_| Expr::Const(0.0))).collect();
+    let scale = |y: &[TaylorModel]| {
+        y.iter().take(ns).map(|m| m.bound().width_up() + 1e-6 * m.bound().mag()).fold(0.0, f64::max)
+    };
+    let floor = 1e-12 * y.iter().take(ns).map(|m| m.bound().mag()).fold(1e-300, f64::max);
+    let (mut done, mut n) = (0u64, 1u64);
+    let mut segments: Vec<Segment> = Vec::new();
+    while done < n {
+        let chunk = h * Interval::point(1.0 / n as f64);
+        let tol = chunking.accuracy * scale(&y).max(floor);
+        // The first remainder guess well below the accuracy asked for (the default guess
+        // would itself exceed it on a small set).
+        let one = FlowSettings {
+            max_step: chunk.hi(),
+            min_step: chunk.hi(),
+            max_segments: 1,
+            initial_remainder: settings.initial_remainder.min(tol * 1e-3),
+            ..settings.clone()
+        };
+        let error = |fp: &Flowpipe| fp.end.iter().take(ns).map(|m| m.remainder().mag()).fold(0.0, f64::max);
+        let fp = match flowpipe_until(&ext, &y, &[], params, chunk, &one) {
+            Ok(fp) if error(&fp) <= tol || n >= chunking.max_chunks => fp,
+            Err(e) if n >= chunking.max_chunks => return Err(e),
+            _ => {
+                done *= 2;
+                n *= 2;
+                continue;
+            }
+        };
+        let easy = error(&fp) <= tol * 1e-3;
+        let offset = Interval::point(done as f64) * chunk;
+        for s in fp.segments {
+            let t = offset + s.t;
+            segments.push(Segment {
+                t,
+                start: t.lo(),
+                step: s.step,
+                models: s.models.into_iter().take(ns).collect(),
+                hull: s.hull.into_iter().take(ns).collect(),
+            });
+        }
+        y = match shrink_wrap(&fp.end) {
+            Some(w) => w,
+            // An ill-conditioned linear part (a state whose dependence has decayed): the
+            // models' box, as fresh variables (the same set or a larger one).
+            None => TaylorModel::from_box(&fp.end.iter().map(TaylorModel::bound).collect::<Vec<_>>(), settings.order)?,
+        };
+        done += 1;
+        if easy && n > 1 && done.is_multiple_of(2) {
+            done /= 2;
+            n /= 2;
+        }
+    }
+    // Back to the cell's variables: the wrap's are forgotten (substituted by [-1, 1]).
+    let mut end = Vec::with_capacity(ns);
+    for m in y.into_iter().take(ns) {
+        let mut m = m;
+        for v in ncell..d {
+            m = m.substitute(v, Interval::UNIT)?;
+        }
+        end.push(m.drop_trailing_vars(ncell)?);
+    }
+    Ok(Flowpipe { segments, end })
+}
