@@ -96,7 +96,8 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
             if ctx.out_of_time() {
                 return Err(fail(k, ctx.step_time(k), &l.branch, Why::TimeLimit, &l.x));
             }
-            let outcome = advance(ctx, k, &l).map_err(|(why, x)| fail(k, ctx.step_time(k), &l.branch, why, &x));
+            let branch = l.branch.clone();
+            let outcome = advance(ctx, k, l).map_err(|(why, x)| fail(k, ctx.step_time(k), &branch, why, &x));
             match outcome {
                 Ok(step) => {
                     next.extend(step.going);
@@ -185,7 +186,7 @@ fn jump_boxes(k: usize, at: &Instant) -> Option<Vec<Interval>> {
 }
 
 /// One control step `k` of one track: reach obligations due, updates, modes, flowpipes.
-fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
+fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
     let plan = ctx.plan;
     let with = |x: &[TaylorModel]| x.to_vec();
     check_reach(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
@@ -193,7 +194,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     // The states reached at this instant that no earlier segment holds: the initial set
     // (step 0) and the updated state, checked before a goal may end the track (as the
     // simulation checks them).
-    let mut track = l.track.clone();
+    let mut track = l.track;
     for (x, due) in [(&at.before, k == 0), (&at.after, k == 0 || at.updated)] {
         if !due {
             continue;
@@ -216,48 +217,68 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: &Live) -> Result<Step, StepError> {
     }
     let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
     let modes = step_modes(ctx, &eval, k, l.branch.last().copied()).map_err(|w| (w, with(&x)))?;
-    let start = ctx.step_time(k);
     let mut step = Step { going: Vec::new(), finished: Vec::new() };
-    for m in modes {
-        let (inputs, x0) = control_inputs(ctx, &eval, &x, m).map_err(|w| (w, with(&x)))?;
-        let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(e.to_string()), with(&x)))?;
-        let mut branch = l.branch.clone();
-        if let Some(m) = m
-            && branch.last() != Some(&m)
-        {
-            branch.push(m);
-        }
-        let mut track = track.clone();
-        track.branch = branch.clone();
-        // A reset makes the step's start a jump: the state before it is reachable at the
-        // step's time too.
-        let resets = law(ctx, m).is_ok_and(|(_, r)| !r.is_empty());
-        let mut hull: Option<Vec<Interval>> = jump.clone();
-        if resets {
-            let b: Vec<Interval> = x.iter().map(TaylorModel::bound).collect();
-            hull = Some(hull.map_or(b.clone(), |h| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect()));
-        }
-        for seg in &fp.segments {
-            for target in &ctx.targets {
-                if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
-                    return Err((target.met(start + seg.t), seg.models.clone()));
-                }
-            }
-            segment_window_evidence(ctx, seg, &mut track);
-            hull = Some(match hull {
-                None => seg.hull.clone(),
-                Some(h) => h.iter().zip(&seg.hull).map(|(a, b)| a.hull(*b)).collect(),
-            });
-        }
-        if let Some(h) = hull {
-            track.boxes.push((k, h));
-        }
-        // Shrink wrapping: the end's interval remainders become a slightly larger domain of
-        // its polynomials, so the next steps carry them with their dependencies.
-        let x = shrink_wrap(&fp.end).unwrap_or(fp.end);
-        step.going.push(Live { x, branch, track });
+    // The track goes on in its last possible mode; the others fork from copies of it.
+    let Some((last, others)) = modes.split_last() else { return Ok(step) };
+    let from = StepStart { k, x: &x, eval: &eval, jump: jump.as_deref(), branch: &l.branch };
+    for m in others {
+        step.going.push(mode_step(ctx, &from, *m, track.clone())?);
     }
+    step.going.push(mode_step(ctx, &from, *last, track)?);
     Ok(step)
+}
+
+/// Where a step's flows start: the state after the updates, its evaluator, the boxes of
+/// the states reached at the step's instant, the branch so far.
+struct StepStart<'a> {
+    k: usize,
+    x: &'a [TaylorModel],
+    eval: &'a Eval<'a>,
+    jump: Option<&'a [Interval]>,
+    branch: &'a [usize],
+}
+
+/// One control step of a track in mode `m`: the control, the flowpipe, its checks over
+/// continuous time, the step's box.
+fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: Track) -> Result<Live, StepError> {
+    let x = from.x;
+    let (inputs, x0) = control_inputs(ctx, from.eval, x, m).map_err(|w| (w, x.to_vec()))?;
+    let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(e.to_string()), x.to_vec()))?;
+    let mut branch = from.branch.to_vec();
+    if let Some(m) = m
+        && branch.last() != Some(&m)
+    {
+        branch.push(m);
+    }
+    track.branch = branch.clone();
+    // A reset makes the step's start a jump: the state before it is reachable at the
+    // step's time too.
+    let resets = law(ctx, m).is_ok_and(|(_, r)| !r.is_empty());
+    let mut hull: Option<Vec<Interval>> = from.jump.map(<[Interval]>::to_vec);
+    if resets {
+        let b: Vec<Interval> = x.iter().map(TaylorModel::bound).collect();
+        hull = Some(hull.map_or(b.clone(), |h| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect()));
+    }
+    let start = ctx.step_time(from.k);
+    for seg in &fp.segments {
+        for target in &ctx.targets {
+            if box_may_meet(&target.set, &seg.hull) && refined_may_meet(&target.set, &seg.models) {
+                return Err((target.met(start + seg.t), seg.models.clone()));
+            }
+        }
+        segment_window_evidence(ctx, seg, &mut track);
+        hull = Some(match hull {
+            None => seg.hull.clone(),
+            Some(h) => h.iter().zip(&seg.hull).map(|(a, b)| a.hull(*b)).collect(),
+        });
+    }
+    if let Some(h) = hull {
+        track.boxes.push((from.k, h));
+    }
+    // Shrink wrapping: the end's interval remainders become a slightly larger domain of
+    // its polynomials, so the next steps carry them with their dependencies.
+    let x = shrink_wrap(&fp.end).unwrap_or(fp.end);
+    Ok(Live { x, branch, track })
 }
 
 /// Most chunks of a control step when the plain flowpipe fails ([`flow`]).

@@ -29,8 +29,13 @@ use std::fmt;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
-/// Default falsification samples before the analysis (`samples` in a verify block).
+/// Default falsification samples before the analysis (`samples` in a verify block) ...
 pub const DEFAULT_SAMPLES: u64 = 4096;
+/// ... for horizons up to this many control steps; a longer horizon gets proportionally
+/// fewer (never fewer than [`MIN_DEFAULT_SAMPLES`]), so that falsification costs in
+/// proportion to the analysis rather than to the horizon times 4096.
+pub const DEFAULT_SAMPLES_STEPS: u64 = 1000;
+pub const MIN_DEFAULT_SAMPLES: u64 = 256;
 /// Default truncation order of the cell's Taylor models.
 pub const DEFAULT_ORDER: u32 = 5;
 /// Default network over-approximation (`method` in a verify block).
@@ -272,6 +277,8 @@ pub const CELL_SAMPLES: u64 = 256;
 pub const LATE_SPLITS: u32 = 4;
 /// Cell runs per block before refinement stops.
 pub const MAX_CELLS: usize = 200_000;
+/// Validated replays per block: candidates that keep failing are noted, not replayed.
+pub const MAX_REPLAYS: usize = 8;
 
 fn method_of(m: Option<PlanMethod>) -> Method {
     match m {
@@ -288,7 +295,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     let method = method_of(plan.settings.method);
     let limit = opts.time_limit_s.or(plan.settings.time_limit_s);
     let deadline = limit.filter(|s| s.is_finite() && *s > 0.0).map(|s| start + std::time::Duration::from_secs_f64(s));
-    let samples = plan.settings.samples.unwrap_or(DEFAULT_SAMPLES);
+    let samples = plan.settings.samples.unwrap_or_else(|| default_samples(plan.setup.horizon_steps));
     let period = Interval::from_bounds(plan.controller.period.lo, plan.controller.period.hi);
     let partition = match plan.settings.partition {
         Partition::Auto => "auto".to_string(),
@@ -345,9 +352,13 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     };
     // A candidate counts only once the validated replay proves it, from a start inside
     // the initial set (`start_box`).
+    let replays = AtomicUsize::new(0);
     let validate = |c: &Counterexample| -> Result<Proof, String> {
         if let Err(why) = &flow {
             return Err(why.to_string());
+        }
+        if replays.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= MAX_REPLAYS {
+            return Err(format!("the block's {MAX_REPLAYS} validated replays are spent (candidates keep failing)"));
         }
         replay::replay(&ctx, &start_box(&analysed, c))
     };
@@ -372,7 +383,9 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         result.reason = unsafe_reason(plan, &c, how);
         result.counterexample = Some(c);
     };
-    if let Some(c) = search(&whole, Budget { samples, deadline, ..Budget::default() }) {
+    // Local-search iterations, scaled down like the default samples for long horizons.
+    let steps = |n: usize| (n as u64 * default_samples(plan.setup.horizon_steps) / DEFAULT_SAMPLES).max(4) as usize;
+    if let Some(c) = search(&whole, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
         unsafe_with(&mut result, c, &format!("found by sampling {samples} initial states"));
         return result;
     }
@@ -385,7 +398,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         return result;
     }
     let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
-        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: 40, seed: 1, deadline })
+        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: steps(40), seed: 1, deadline })
     };
     let counts: Vec<usize> = match plan.settings.partition {
         Partition::Auto => vec![1; whole.len()],
@@ -431,7 +444,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         };
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
         if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. }) {
-            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: 60, seed: 1, deadline };
+            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: steps(60), seed: 1, deadline };
             if let Some(c) = search(&stuck.cell.origin, budget) {
                 unsafe_with(&mut result, c, "found from the initial states of the cell whose enclosure met it");
                 return result;
@@ -499,6 +512,13 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     }
     result.reason = claims.join("; ");
     result
+}
+
+/// The falsification samples of a block without `samples`: [`DEFAULT_SAMPLES`], scaled
+/// down for horizons beyond [`DEFAULT_SAMPLES_STEPS`] control steps.
+pub fn default_samples(horizon_steps: usize) -> u64 {
+    let steps = (horizon_steps as u64).max(1);
+    (DEFAULT_SAMPLES * DEFAULT_SAMPLES_STEPS / steps).clamp(MIN_DEFAULT_SAMPLES, DEFAULT_SAMPLES)
 }
 
 /// The outer reading of a range as an interval.

@@ -18,7 +18,7 @@ use crate::sim::Proof;
 /// Bisections of a sub-step's time when looking for the first piece inside a set.
 const ENTRY_DEPTH: u32 = 30;
 /// Pieces examined per sub-step and set before the search gives up.
-const ENTRY_PIECES: usize = 4096;
+const ENTRY_PIECES: usize = 256;
 /// A control period is cut into at most this many chunks (a power of two).
 const MAX_CHUNKS: u64 = 1 << 16;
 /// A chunk's remainder relative to the state's scale (`numeric::Chunking`).
@@ -114,11 +114,13 @@ fn flow<'p>(
 
 /// The earliest time piece of `seg` (bisection of its time, depth first, earliest first)
 /// on which the enclosure lies inside `set`: its absolute time (the segment starts `t0`
-/// after the control step) and the state's box there.
+/// after the control step) and the state's box there. A piece whose box does not shrink
+/// when its time is halved (the enclosure's width is not the motion's) is not cut further.
 fn first_inside(set: &SetPlan, seg: &Segment, t0: Interval) -> Option<(Interval, Vec<Interval>)> {
-    let mut stack = vec![(Interval::UNIT, 0u32)];
+    let width = |part: &[TaylorModel]| part.iter().map(|m| m.bound().width_up()).fold(0.0, f64::max);
+    let mut stack = vec![(Interval::UNIT, 0u32, f64::INFINITY)];
     let mut examined = 0usize;
-    while let Some((piece, depth)) = stack.pop() {
+    while let Some((piece, depth, parent)) = stack.pop() {
         examined += 1;
         if examined > ENTRY_PIECES {
             return None;
@@ -130,10 +132,11 @@ fn first_inside(set: &SetPlan, seg: &Segment, t0: Interval) -> Option<(Interval,
         if surely_inside(set, &part) {
             return Some((t0 + piece_time(seg, piece), part.iter().map(TaylorModel::bound).collect()));
         }
-        if depth < ENTRY_DEPTH {
+        let w = width(&part);
+        if depth < ENTRY_DEPTH && w < 0.9 * parent {
             let m = piece.mid();
-            stack.push((Interval::from_bounds(m, piece.hi()), depth + 1));
-            stack.push((Interval::from_bounds(piece.lo(), m), depth + 1));
+            stack.push((Interval::from_bounds(m, piece.hi()), depth + 1, w));
+            stack.push((Interval::from_bounds(piece.lo(), m), depth + 1, w));
         }
     }
     None

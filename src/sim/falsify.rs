@@ -78,7 +78,7 @@ pub struct Search {
 }
 
 /// Candidates one search validates at most (each validation is a validated replay).
-pub const MAX_VALIDATIONS: usize = 8;
+pub const MAX_VALIDATIONS: usize = 2;
 
 /// Searches the box `cell` of initial states (parameters over their whole ranges) for a
 /// counterexample of the plan, confirmed by plain re-simulation only. `None` also when

@@ -26,7 +26,8 @@ use crate::numeric::taylor::{MAX_VARS, TaylorModel, shrink_wrap};
 pub struct Chunking {
     /// Most chunks per step (a power of two).
     pub max_chunks: u64,
-    /// A chunk is accepted when its remainder is at most `accuracy` times the state's
+    /// A chunk is accepted when its remainder, times the number of chunks per step (what
+    /// the step would accumulate at that rate), is at most `accuracy` times the state's
     /// scale (its width plus 1e-6 of its magnitude, not less than 1e-12 of the start's),
     /// else it is halved; well below (1/1000 of that) the next chunk doubles.
     pub accuracy: f64,
@@ -74,6 +75,9 @@ pub fn flowpipe_wrapped(
     let floor = 1e-12 * y.iter().take(ns).map(|m| m.bound().mag()).fold(1e-300, f64::max);
     let (mut done, mut n) = (0u64, 1u64);
     let mut segments: Vec<Segment> = Vec::new();
+    // The error rate (error times chunks per step) of the last attempt at this position
+    // that was refused for accuracy.
+    let mut refused: Option<f64> = None;
     while done < n {
         let chunk = h * Interval::point(1.0 / n as f64);
         let tol = chunking.accuracy * scale(&y).max(floor);
@@ -86,16 +90,26 @@ pub fn flowpipe_wrapped(
             initial_remainder: settings.initial_remainder.min(tol * 1e-3),
             ..settings.clone()
         };
-        let error = |fp: &Flowpipe| fp.end.iter().take(ns).map(|m| m.remainder().mag()).fold(0.0, f64::max);
+        // A chunk's error times the chunks per step: what the whole step would accumulate.
+        let error = |fp: &Flowpipe| fp.end.iter().take(ns).map(|m| m.remainder().mag()).fold(0.0, f64::max) * n as f64;
         let fp = match flowpipe_until(&ext, &y, &[], params, chunk, &one) {
-            Ok(fp) if error(&fp) <= tol || n >= chunking.max_chunks => fp,
+            // Accurate enough; or as fine as allowed; or halving did not halve the error
+            // rate (rounding, which grows with the number of chunks, dominates the
+            // truncation, which shrinks with their length: finer chunks cannot help).
+            Ok(fp)
+                if error(&fp) <= tol || n >= chunking.max_chunks || refused.is_some_and(|e| error(&fp) > 0.5 * e) =>
+            {
+                fp
+            }
             Err(e) if n >= chunking.max_chunks => return Err(e),
-            _ => {
+            attempt => {
+                refused = attempt.ok().map(|fp| error(&fp));
                 done *= 2;
                 n *= 2;
                 continue;
             }
         };
+        refused = None;
         let easy = error(&fp) <= tol * 1e-3;
         let offset = Interval::point(done as f64) * chunk;
         for s in fp.segments {
