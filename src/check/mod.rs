@@ -5,6 +5,7 @@
 //! error, and the model holds what could be understood (partial results).
 
 pub mod bounds;
+pub mod exact;
 mod expr;
 pub mod files;
 mod load;
