@@ -181,11 +181,14 @@ pub fn call(f: Func, args: &[Bounds]) -> Option<Bounds> {
                 Bounds { lo: 0.0, hi: a.hi.max(-a.lo) }
             }
         }
+        // `min`, `max` and `clamp(x, lo, hi) = min(max(x, lo), hi)` are non-decreasing in
+        // every argument: the least result is at the arguments' lower ends, the greatest
+        // at their upper ends.
         Func::Min => args.iter().copied().reduce(|x, y| Bounds { lo: x.lo.min(y.lo), hi: x.hi.min(y.hi) })?,
         Func::Max => args.iter().copied().reduce(|x, y| Bounds { lo: x.lo.max(y.lo), hi: x.hi.max(y.hi) })?,
         Func::Clamp => {
             let (lo, hi) = (*args.get(1)?, *args.get(2)?);
-            Bounds { lo: a.lo.max(lo.lo).min(hi.hi), hi: a.hi.max(lo.lo).min(hi.hi) }
+            Bounds { lo: a.lo.max(lo.lo).min(hi.lo), hi: a.hi.max(lo.hi).min(hi.hi) }
         }
         Func::Sqrt => {
             if a.lo < 0.0 {
@@ -255,5 +258,57 @@ mod tests {
         assert!(sum.lo == 1.0 && sum.hi == 1.0f64.next_up());
         assert!(bin(BinOp::Div, Bounds::point(1.0), Bounds { lo: -1.0, hi: 1.0 }).is_none());
         assert_eq!(powi(Bounds { lo: -2.0, hi: 1.0 }, 2).map(|b| b.lo), Some(0.0));
+    }
+
+    /// `call(f, args)` holds the exact value of `f` at the exact decimals `texts`.
+    fn holds_exact(f: Func, texts: &[&str]) -> bool {
+        use super::super::exact::Exact;
+        let parse = |t: &str| t.trim_start_matches('-').parse::<f64>().unwrap_or(f64::NAN);
+        let arg = |t: &str| {
+            let b = decimal(t.trim_start_matches('-'), parse(t));
+            if t.starts_with('-') { neg(b) } else { b }
+        };
+        let exact = |t: &str| {
+            let q = Exact::decimal(t.trim_start_matches('-'));
+            if t.starts_with('-') { q.map(|q| q.neg()) } else { q }
+        };
+        let args: Vec<Bounds> = texts.iter().map(|t| arg(t)).collect();
+        let qs: Option<Vec<Exact>> = texts.iter().map(|t| exact(t)).collect();
+        let (Some(r), Some(qs)) = (call(f, &args), qs) else {
+            return false;
+        };
+        let q = match (f, qs.as_slice()) {
+            (Func::Clamp, [x, lo, hi]) => x.clamp_to(lo, hi),
+            (Func::Min, _) => qs.iter().min().cloned().unwrap_or_else(Exact::zero),
+            (Func::Max, _) => qs.iter().max().cloned().unwrap_or_else(Exact::zero),
+            (Func::Abs, [x]) => x.abs(),
+            _ => return false,
+        };
+        q.within(r)
+    }
+
+    #[test]
+    fn clamp_min_max_hold_exact_decimal_bounds() {
+        // 0.1 lies just below its double, 0.3 just above its: the result is the bound,
+        // which only an enclosure of both readings holds.
+        let tenth = decimal("0.1", 0.1);
+        let c = call(Func::Clamp, &[Bounds::point(5.0), Bounds::point(0.0), tenth]);
+        assert_eq!(c, Some(tenth));
+        let c = call(Func::Clamp, &[Bounds::point(-5.0), decimal("0.3", 0.3), Bounds::point(1.0)]);
+        assert_eq!(c, Some(decimal("0.3", 0.3)));
+        for (f, args) in [
+            (Func::Clamp, &["5", "0", "0.1"][..]),
+            (Func::Clamp, &["-5", "0.3", "1"]),
+            (Func::Clamp, &["0.7", "0.3", "0.7"]),
+            (Func::Clamp, &["0.1", "0.1", "0.1"]),
+            (Func::Clamp, &["-0.1", "-0.3", "0.3"]),
+            (Func::Min, &["0.3", "0.1", "0.7", "64.35"]),
+            (Func::Min, &["0.1", "0.1"]),
+            (Func::Max, &["0.3", "-0.1", "0.7", "0.33"]),
+            (Func::Max, &["0.7", "0.7"]),
+            (Func::Abs, &["-0.1"]),
+        ] {
+            assert!(holds_exact(f, args), "{f:?}{args:?}");
+        }
     }
 }
