@@ -21,6 +21,7 @@
 mod common;
 
 use common::{options, root};
+use hnnc::check::model::Trigger;
 use hnnc::check::{Checked, DiskFiles, check_file};
 use hnnc::diag::{Code, Severity};
 use std::collections::BTreeSet;
@@ -432,6 +433,102 @@ fn diagnostics_doc_mentions_every_code() {
     let missing: Vec<&str> =
         Code::ALL.iter().map(|c| c.as_str()).filter(|c| !doc.contains(&format!("## {c}"))).collect();
     assert!(missing.is_empty(), "{} has no `## CODE` section for {missing:?}", path.display());
+}
+
+/// Checks an in-memory spec (with a 1-input, 1-output network `nets/n.json`) that must
+/// have no errors.
+fn check_clean(spec: &str) -> hnnc::check::Model {
+    let mut files = hnnc::check::MemFiles::new();
+    files.insert("mem/spec.hnn", spec.as_bytes().to_vec());
+    files.insert("mem/nets/n.json", common::json_net(1, 1).into_bytes());
+    let c = check_file(Path::new("mem/spec.hnn"), &files, &options());
+    assert!(!c.has_errors(), "{spec}\n{}", common::rendered(&c));
+    c.model
+}
+
+/// Step counts are decided exactly in decimal: `1.2 / 0.1` is 12 although the doubles'
+/// quotient is 11.999999999999998, and a period that is not a short decimal still
+/// divides a horizon that is a whole number of it.
+#[test]
+fn decimal_step_counts_are_exact() {
+    let spec = |every: &str, horizon: &str| {
+        format!(
+            "system Cart {{ state x: m; state t: s; input a: m/s in [-1, 1]; der x = a; der t = 1 }}
+             network n = \"nets/n.json\"
+             planner P for Cart {{
+                 every {every}
+                 behavior n(x) {{ slow if n < 0; fast otherwise }}
+                 trigger every 0.3 s
+                 mode slow {{ a = clamp(-x / 1 s, -0.1 m/s, 0.1 m/s) }}
+                 mode fast {{ a = 0.5 }}
+             }}
+             scenario S for Cart {{
+                 initial {{ x in [0.1, 0.3]; t = 0.1 }}
+                 at t = 0.3 {{ x = 0 }}
+                 at t = 0.7 {{ x = 0 }}
+                 reach near {{ x <= 1 }} at 0.6 s
+                 horizon {horizon}
+             }}
+             verify P on S {{ expect safe }}"
+        )
+    };
+    let m = check_clean(&spec("0.1 s", "1.2 s"));
+    let v = &m.verifies[0];
+    assert_eq!(v.horizon_steps, 12);
+    assert_eq!(v.update_steps, [2, 6]);
+    assert_eq!(v.reach_steps, [6]);
+    assert_eq!(v.trigger, Some(Trigger::Every { steps: 3 }));
+    let m = check_clean(&spec("0.3 s", "0.9 s").replace("at t = 0.3 { x = 0 }", "at t = 0.4 { x = 0 }"));
+    let v = &m.verifies[0];
+    assert_eq!((v.horizon_steps, v.update_steps.as_slice(), v.reach_steps.as_slice()), (3, &[1, 2][..], &[2][..]));
+    assert_eq!(v.trigger, Some(Trigger::Every { steps: 1 }));
+    // A verify block's own period: 0.90000000000000006 is six periods of 0.15000000000000001
+    // (and the planner's own period, 1e-17 s, divides the trigger interval too).
+    let m = check_clean(
+        &spec("1E-17 s", "0.90000000000000006 s")
+            .replace("trigger every 0.3 s", "trigger every 0.30000000000000002 s")
+            .replace("at t = 0.3 { x = 0 }\n", "\n")
+            .replace("at t = 0.7 { x = 0 }", "at t = 0.40000000000000002 { x = 0 }")
+            .replace("at 0.6 s", "at 0.60000000000000004 s")
+            .replace("{ expect safe }", "{ expect safe; every 0.15000000000000001 s }"),
+    );
+    let v = &m.verifies[0];
+    assert_eq!((v.horizon_steps, v.update_steps.as_slice(), v.reach_steps.as_slice()), (6, &[2][..], &[4][..]));
+    assert_eq!(v.trigger, Some(Trigger::Every { steps: 2 }));
+}
+
+/// Hostile decimals build no huge numbers and never panic: a literal's exponent and
+/// digits, and every exact result's size, are bounded (beyond them a value is inexact).
+#[test]
+fn hostile_decimals_stay_small() {
+    let codes = |spec: &str| -> Vec<String> {
+        let mut files = hnnc::check::MemFiles::new();
+        files.insert("mem/spec.hnn", spec.as_bytes().to_vec());
+        let c = check_file(Path::new("mem/spec.hnn"), &files, &options());
+        c.diagnostics.iter().map(|d| d.code.as_str().to_string()).collect()
+    };
+    let run = |every: &str, horizon: &str| {
+        codes(&format!(
+            "const third = 1 / 3
+             const c1 = third^64
+             const c2 = c1^64
+             const c3 = c2^64
+             const c4 = c3^64
+             system Cart {{ state x; input a in [-1, 1]; der x = a }}
+             planner P for Cart {{ every {every}; a = 0 }}
+             scenario S for Cart {{ initial {{ x in [0, 1] }}; horizon {horizon} }}
+             verify P on S {{ expect safe }}"
+        ))
+    };
+    assert_eq!(run("1 s", "1e-99999999 s"), ["E0608"]); // not positive (below every double)
+    assert_eq!(run("1e-300 s", "1e-300 s"), Vec::<String>::new());
+    assert_eq!(run("1e-300 s", "1e300 s"), ["E0611"]);
+    // 1 + 1e-500 is exact in no representation here: the horizon cannot be shown whole.
+    assert_eq!(run("0.5 s", "(1 + 1e-500) * 1 s"), ["E0608"]);
+    assert_eq!(run("0.5 s", &format!("1.{} s", "0".repeat(900))), Vec::<String>::new()); // exactly 1
+    assert_eq!(run("0.5 s", &format!("1.{}1 s", "0".repeat(900))), ["E0608"]);
+    assert_eq!(run("0.5 s", "(1 + c4) * 1 s"), ["E0608"]);
+    assert_eq!(run("0.5 s", "(1 + c2 - c2) * 1 s"), Vec::<String>::new());
 }
 
 /// Rendered diagnostics of the most instructive specs, as a reader sees them.

@@ -2,6 +2,7 @@
 
 use super::Checker;
 use super::bounds;
+use super::exact::{Exact, Value};
 use super::model::{BinOp, Bounds, Expr, Func, IfArm};
 use super::names::{ConstState, Global};
 use super::units::{Dim, Unit};
@@ -90,10 +91,67 @@ impl Checker<'_> {
         }
     }
 
+    /// Lowers a constant expression to its value (its interval, and its exact value when
+    /// it has one) and unit.
+    pub(super) fn constant(&mut self, file: FileId, e: &ast::Expr, what: &'static str) -> Option<(Value, Dim)> {
+        let (b, dim) = self.const_expr(file, e, what)?;
+        Some((Value::new(b, self.exact(e, None)), dim))
+    }
+
+    /// The exact value of an expression that lowered to a constant, when it has one:
+    /// decimals, constants, `+ - * /`, whole powers, `abs`, `min`, `max` and `clamp` of
+    /// exact values; nothing else (`sin`, `sqrt`, ...) is exact. Names of `system`'s
+    /// states, inputs and parameters shadow constants, as in [`Checker::lower`]. Reports
+    /// nothing: the expression has been lowered (and any problem reported) already.
+    pub(super) fn exact(&self, e: &ast::Expr, system: Option<usize>) -> Option<Exact> {
+        match &e.kind {
+            ExprKind::Num(q) => Exact::decimal(&q.text),
+            ExprKind::Var(name) => {
+                if self.sys_var(system, &name.text).is_some() {
+                    return None;
+                }
+                self.const_exact(&name.text)
+            }
+            ExprKind::Neg(a) => Some(self.exact(a, system)?.neg()),
+            ExprKind::Bin(op, a, b) => {
+                let x = self.exact(a, system)?;
+                if *op == ast::BinOp::Pow {
+                    // Exponents are constants (lowered in a constant scope).
+                    let k = self.exact(b, None)?.integer().filter(|k| k.abs() <= 64)?;
+                    return x.powi(i32::try_from(k).ok()?);
+                }
+                let y = self.exact(b, system)?;
+                match op {
+                    ast::BinOp::Add => x.add(&y),
+                    ast::BinOp::Sub => x.sub(&y),
+                    ast::BinOp::Mul => x.mul(&y),
+                    _ => x.div(&y),
+                }
+            }
+            ExprKind::Call(f, args) => {
+                let func = Func::from_name(&f.text)?;
+                let (min, max) = func.arity();
+                if args.len() < min || args.len() > max {
+                    return None;
+                }
+                let v: Vec<Exact> = args.iter().map(|a| self.exact(a, system)).collect::<Option<_>>()?;
+                match (func, v.as_slice()) {
+                    (Func::Abs, [x]) => Some(x.abs()),
+                    (Func::Min, _) => v.iter().min().cloned(),
+                    (Func::Max, _) => v.iter().max().cloned(),
+                    (Func::Clamp, [x, lo, hi]) => Some(x.clamp_to(lo, hi)),
+                    _ => None,
+                }
+            }
+            ExprKind::Index(..) | ExprKind::If(..) => None,
+        }
+    }
+
     /// A constant time in seconds (`every 0.5 s`, `horizon 12 s`); a number without unit
     /// is taken as seconds.
-    pub(super) fn time_value(&mut self, file: FileId, e: &ast::Expr, what: &'static str) -> Option<Bounds> {
-        let (b, dim) = self.const_expr(file, e, what)?;
+    pub(super) fn time_value(&mut self, file: FileId, e: &ast::Expr, what: &'static str) -> Option<Value> {
+        let (v, dim) = self.constant(file, e, what)?;
+        let b = v.bounds;
         if !dim.fits(Dim::Known(Unit::SECOND)) {
             self.unit_mismatch(file, e.span, dim, Dim::Known(Unit::SECOND), what);
             return None;
@@ -106,7 +164,7 @@ impl Checker<'_> {
             );
             return None;
         }
-        Some(b)
+        Some(v)
     }
 
     /// A constant whole number (`samples 100000`, `degree 3`) within `[min, max]`.

@@ -4,6 +4,7 @@
 //! so they serialise. Every constant is an interval `[lo, hi]` that holds the exact value
 //! the source wrote (a decimal like `0.1` has no exact binary value).
 
+use super::exact::Exact;
 use super::netfile::{Activation, NetFormat};
 use crate::diag::{FileId, Span};
 use serde::{Deserialize, Serialize};
@@ -470,8 +471,12 @@ pub struct Planner {
     pub system: usize,
     /// Control period in seconds (exact value inside).
     pub period: Bounds,
+    /// The period's exact value, when it has one (step counts are decided on it).
+    pub period_exact: Option<Exact>,
     /// The trigger as written (`None`: every control step); resolved to steps per verify block.
     pub trigger: Option<TriggerSyntax>,
+    /// The exact interval of `trigger every D`, when it has one.
+    pub trigger_exact: Option<Exact>,
     pub control: Control,
     pub origin: Origin,
     /// False when the planner had errors: verify blocks using it are not checked further.
@@ -482,6 +487,8 @@ pub struct Planner {
 pub struct Update {
     /// Time of the update as written (in the clock's own time).
     pub time: Bounds,
+    /// The exact time since the clock's start, when both are exact.
+    pub since_start: Option<Exact>,
     pub clock: usize,
     pub assign: Vec<(usize, Expr)>,
     pub origin: Origin,
@@ -492,6 +499,8 @@ pub struct Reach {
     pub set: LinearSet,
     /// Seconds after the initial time.
     pub time: Bounds,
+    /// Its exact value, when it has one.
+    pub time_exact: Option<Exact>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -516,6 +525,8 @@ pub struct Scenario {
     pub reach: Vec<Reach>,
     /// Seconds after the initial time.
     pub horizon: Bounds,
+    /// Its exact value, when it has one.
+    pub horizon_exact: Option<Exact>,
     pub windows: Vec<Window>,
     pub origin: Origin,
     /// False when the scenario had errors: verify blocks using it are not checked further.

@@ -1,5 +1,6 @@
 //! The global namespace: every named item of every loaded file, and constants.
 
+use super::exact::{Exact, Value};
 use super::model::Bounds;
 use super::units::{Dim, Unit};
 use super::{Checker, Origin};
@@ -29,10 +30,10 @@ impl Global {
     }
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub enum ConstState {
     InProgress,
-    Done(Option<(Bounds, Dim)>),
+    Done(Option<(Value, Dim)>),
 }
 
 /// The named items to check, in declaration order (first declaration of each name).
@@ -96,7 +97,7 @@ impl Checker<'_> {
     /// The folded value and unit of constant `name`, evaluating it on first use.
     pub(super) fn const_value(&mut self, name: &str) -> Option<(Bounds, Dim)> {
         match self.consts.get(name) {
-            Some(ConstState::Done(v)) => return *v,
+            Some(ConstState::Done(v)) => return v.as_ref().map(|(v, d)| (v.bounds, *d)),
             Some(ConstState::InProgress) => return None,
             None => {}
         }
@@ -108,7 +109,7 @@ impl Checker<'_> {
         };
         let file = self.loaded[module].file;
         self.consts.insert(name.to_string(), ConstState::InProgress);
-        let value = self.const_expr(file, &c.value, "a constant");
+        let value = self.constant(file, &c.value, "a constant");
         let result = value.and_then(|(b, dim)| match &c.unit {
             Some(u) => {
                 let want = Dim::Known(Unit::from_expr(u));
@@ -121,8 +122,18 @@ impl Checker<'_> {
             }
             None => Some((b, dim)),
         });
+        let folded = result.as_ref().map(|(v, d)| (v.bounds, *d));
         self.consts.insert(name.to_string(), ConstState::Done(result));
-        result
+        folded
+    }
+
+    /// The exact value of constant `name`, once it has been folded (see
+    /// [`Checker::const_value`]); `None` when it has none.
+    pub(super) fn const_exact(&self, name: &str) -> Option<Exact> {
+        match self.consts.get(name) {
+            Some(ConstState::Done(Some((v, _)))) => v.exact.clone(),
+            _ => None,
+        }
     }
 
     /// Reports that a constant refers back to itself.

@@ -1,6 +1,7 @@
 //! `planner` items: the control period, a single control law or a hierarchical planner
 //! (behavior layer, mode rules, trigger, one `mode` block per mode).
 
+use super::exact::{Exact, Value};
 use super::expr::Scope;
 use super::model::{
     Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, Expr, ModeDef, Planner, Reset, RuleDef, Selection,
@@ -20,7 +21,9 @@ impl Checker<'_> {
             doc: None,
             system: usize::MAX,
             period: Bounds::point(0.0),
+            period_exact: None,
             trigger: None,
+            trigger_exact: None,
             control: Control::Single { assign: Vec::new(), reset: Vec::new() },
             origin: at.origin(at.item.name.span),
             ok: false,
@@ -36,8 +39,8 @@ impl Checker<'_> {
             Global::System(i) => Some(*i),
             _ => None,
         });
-        let mut period: Option<Bounds> = None;
-        let mut trigger: Option<TriggerSyntax> = None;
+        let mut period: Option<Value> = None;
+        let mut trigger: Option<(TriggerSyntax, Option<Exact>)> = None;
         let mut behavior: Option<&ast::Behavior> = None;
         let mut assigns: Vec<&ast::Assign> = Vec::new();
         let mut modes: Vec<&ast::Mode> = Vec::new();
@@ -129,51 +132,42 @@ impl Checker<'_> {
                 self.hierarchical(file, system, b, &modes, &scope)?
             }
         };
-        if let (Some(TriggerSyntax::EverySeconds(d)), Some(period), Some(t)) = (
-            trigger,
-            period,
+        if let (Some((TriggerSyntax::EverySeconds(d), exact)), Some(period), Some(t)) = (
+            &trigger,
+            &period,
             p.members.iter().find_map(|m| match m {
                 PlannerMember::Trigger(t) => Some(t),
                 _ => None,
             }),
         ) {
-            if super::verify::whole_steps(d, period).filter(|k| *k > 0).is_none() {
-                self.push(
-                    Diagnostic::error(
-                        Code::BadTrigger,
-                        "the trigger interval is not a whole number of control periods",
-                    )
-                    .at(
-                        file,
-                        t.span,
-                        format!(
-                            "trigger every {} s, control period {} s",
-                            super::verify::show(d),
-                            super::verify::show(period)
-                        ),
-                    )
-                    .hint("the behavior layer runs at control steps: use a multiple of the period"),
-                );
-            }
+            self.trigger_steps(file, t.span, &Value::new(*d, exact.clone()), period);
         }
         let ok = period.is_some() && self.error_count() == errors_before;
+        let period = period.unwrap_or(Value::point(0.0));
+        let (trigger, trigger_exact) = trigger.map_or((None, None), |(t, exact)| (Some(t), exact));
         Some(Planner {
             name: p.name.text.clone(),
             doc: self.doc(at.loaded, p.span),
             system,
-            period: period.unwrap_or(Bounds::point(0.0)),
+            period: period.bounds,
+            period_exact: period.exact,
             trigger,
+            trigger_exact,
             control,
             origin: at.origin(p.name.span),
             ok,
         })
     }
 
-    pub(super) fn trigger_syntax(&mut self, file: FileId, t: &ast::Trigger) -> Option<TriggerSyntax> {
+    /// A trigger as written, with the exact value of `trigger every D` when it has one.
+    pub(super) fn trigger_syntax(&mut self, file: FileId, t: &ast::Trigger) -> Option<(TriggerSyntax, Option<Exact>)> {
         Some(match &t.kind {
-            TriggerKind::Once => TriggerSyntax::Once,
-            TriggerKind::OnUpdate => TriggerSyntax::OnUpdate,
-            TriggerKind::Every(e) => TriggerSyntax::EverySeconds(self.time_value(file, e, "the trigger interval")?),
+            TriggerKind::Once => (TriggerSyntax::Once, None),
+            TriggerKind::OnUpdate => (TriggerSyntax::OnUpdate, None),
+            TriggerKind::Every(e) => {
+                let v = self.time_value(file, e, "the trigger interval")?;
+                (TriggerSyntax::EverySeconds(v.bounds), v.exact)
+            }
         })
     }
 

@@ -1,6 +1,7 @@
 //! `scenario` items: the initial box, timed updates, unsafe / goal / reach sets, the
 //! horizon and merge windows.
 
+use super::exact::Value;
 use super::expr::Scope;
 use super::model::{Bounds, Expr, Range, Reach, Scenario, Update, Window};
 use super::names::Global;
@@ -24,6 +25,7 @@ impl Checker<'_> {
             goals: Vec::new(),
             reach: Vec::new(),
             horizon: Bounds::point(0.0),
+            horizon_exact: None,
             windows: Vec::new(),
             origin: at.origin(s.name.span),
             ok: false,
@@ -44,9 +46,9 @@ impl Checker<'_> {
         let file = at.file;
         let system = out.system;
         let n = self.model.systems[system].states.len();
-        let mut initial: Vec<Option<(Range, Span)>> = vec![None; n];
+        let mut initial: Vec<Option<Initial>> = vec![None; n];
         let mut initial_span: Option<Span> = None;
-        let mut horizon: Option<(Bounds, Span)> = None;
+        let mut horizon: Option<Value> = None;
         // A horizon that was given but is invalid is reported where it stands, not as missing.
         let mut horizon_given = false;
         let mut set_names: HashMap<String, Span> = HashMap::new();
@@ -81,7 +83,7 @@ impl Checker<'_> {
                     }
                     horizon_given = true;
                     if let Some(h) = self.time_value(file, e, "the horizon") {
-                        horizon = Some((h, e.span));
+                        horizon = Some(h);
                     }
                 }
                 ScenarioMember::Unsafe(set) | ScenarioMember::Goal(set) => {
@@ -99,7 +101,7 @@ impl Checker<'_> {
                     let t = self.time_value(file, time, "the time of a reach obligation");
                     let ls = self.linear_set(file, system, &set.name.text, &set.constraints, set.span);
                     if let (Some(set), Some(time)) = (ls, t) {
-                        out.reach.push(Reach { set, time });
+                        out.reach.push(Reach { set, time: time.bounds, time_exact: time.exact });
                     }
                 }
                 ScenarioMember::Window { name, var, range, avoid, span } => {
@@ -148,12 +150,13 @@ impl Checker<'_> {
                     .hint(format!("add `{} in [lo, hi]` or `{} = value` to `initial`", missing[0], missing[0])),
             );
         }
-        out.initial = initial.iter().map(|b| b.map_or(Range::point(Bounds::point(0.0)), |b| b.0)).collect();
-        out.horizon = match horizon {
-            Some((h, _)) => h,
-            None => match out.reach.iter().map(|r| r.time).max_by(|a, b| a.hi.total_cmp(&b.hi)) {
-                Some(t) => t,
-                None if horizon_given => Bounds::point(0.0),
+        out.initial =
+            initial.iter().map(|b| b.as_ref().map_or(Range::point(Bounds::point(0.0)), |b| b.range)).collect();
+        let horizon = match horizon {
+            Some(h) => h,
+            None => match out.reach.iter().max_by(|a, b| a.time.hi.total_cmp(&b.time.hi)) {
+                Some(r) => Value::new(r.time, r.time_exact.clone()),
+                None if horizon_given => Value::point(0.0),
                 None => {
                     self.push(
                         Diagnostic::error(Code::MissingHorizon, format!("scenario `{}` has no horizon", s.name.text))
@@ -162,12 +165,12 @@ impl Checker<'_> {
                                 "add `horizon 10 s` (or a `reach ... at T` obligation, whose time is then the horizon)",
                             ),
                     );
-                    Bounds::point(0.0)
+                    Value::point(0.0)
                 }
             },
         };
         for r in &out.reach {
-            if r.time.lo > out.horizon.hi {
+            if Value::new(r.time, r.time_exact.clone()).above(&horizon) == Some(true) {
                 let origin = r.set.origin;
                 self.push(
                     Diagnostic::error(Code::BadTime, format!("reach obligation `{}` is after the horizon", r.set.name))
@@ -176,6 +179,8 @@ impl Checker<'_> {
                 );
             }
         }
+        out.horizon = horizon.bounds;
+        out.horizon_exact = horizon.exact;
     }
 
     fn initial_entry(
@@ -183,7 +188,7 @@ impl Checker<'_> {
         file: crate::diag::FileId,
         system: usize,
         e: &ast::InitEntry,
-        initial: &mut [Option<(Range, Span)>],
+        initial: &mut [Option<Initial>],
     ) {
         let sys = &self.model.systems[system];
         let Some(i) = sys.states.iter().position(|v| v.name == e.state.text) else {
@@ -210,7 +215,7 @@ impl Checker<'_> {
             return;
         };
         let unit = sys.states[i].unit;
-        if let Some((_, prev)) = initial[i] {
+        if let Some(prev) = initial[i].as_ref().map(|p| p.span) {
             self.push(
                 Diagnostic::error(
                     Code::InitialDuplicate,
@@ -222,13 +227,18 @@ impl Checker<'_> {
             return;
         }
         let value = match &e.value {
-            InitValue::In(iv) => self.interval(file, iv, unit, "an initial interval"),
+            InitValue::In(iv) => self.interval_ends(file, iv, unit, "an initial interval").map(|[lo, hi]| {
+                let range = Range { lo: lo.bounds, hi: hi.bounds };
+                // `[v, v]` is a single value only when its ends are exactly equal.
+                let single = (lo.exact.is_some() && lo.exact == hi.exact).then_some(lo);
+                Initial { range, span: e.span, single }
+            }),
             InitValue::Eq(v) => {
-                let c = self.const_expr(file, v, "an initial value");
+                let c = self.constant(file, v, "an initial value");
                 c.and_then(|(b, d)| {
                     let want = unit.map_or(Dim::Free, Dim::Known);
                     if d.fits(want) {
-                        Some(Range::point(b))
+                        Some(Initial { range: Range::point(b.bounds), span: e.span, single: Some(b) })
                     } else {
                         self.unit_mismatch(file, v.span, d, want, &format!("state `{}`", e.state.text));
                         None
@@ -236,11 +246,13 @@ impl Checker<'_> {
                 })
             }
         };
-        initial[i] = value.map(|b| (b, e.span));
-        if value.is_none() {
-            // Reported already; mark as given so the coverage check does not repeat it.
-            initial[i] = Some((Range::point(Bounds::point(0.0)), e.span));
-        }
+        // When it was reported already, it is marked as given so the coverage check does
+        // not repeat it.
+        initial[i] = Some(value.unwrap_or(Initial {
+            range: Range::point(Bounds::point(0.0)),
+            span: e.span,
+            single: Some(Value::point(0.0)),
+        }));
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -252,7 +264,7 @@ impl Checker<'_> {
         time: &ast::Expr,
         assigns: &[ast::Assign],
         span: Span,
-        initial: &[Option<(Range, Span)>],
+        initial: &[Option<Initial>],
     ) -> Option<Update> {
         let sys = &self.model.systems[system];
         let Some(c) = sys.states.iter().position(|v| v.name == clock.text) else {
@@ -276,9 +288,10 @@ impl Checker<'_> {
             );
             return None;
         }
-        match initial.get(c).copied().flatten() {
-            Some((b, _)) if b.is_single() => {}
-            Some((_, at)) => {
+        let start = match initial.get(c).and_then(Option::as_ref) {
+            Some(Initial { single: Some(v), .. }) => v.clone(),
+            Some(Initial { span: at, .. }) => {
+                let at = *at;
                 self.push(
                     Diagnostic::error(Code::NotAClock, format!("clock `{}` must start at a single value", clock.text))
                         .at(file, clock.span, "update timed by this clock")
@@ -288,9 +301,9 @@ impl Checker<'_> {
                 return None;
             }
             None => return None,
-        }
+        };
         let unit = sys.states[c].unit;
-        let (t, dim) = self.const_expr(file, time, "an update time")?;
+        let (t, dim) = self.constant(file, time, "an update time")?;
         let want = unit.map_or(Dim::Free, Dim::Known);
         if !dim.fits(want) {
             self.unit_mismatch(file, time.span, dim, want, &format!("clock `{}`", clock.text));
@@ -327,6 +340,16 @@ impl Checker<'_> {
             }
             assign.push((i, v));
         }
-        Some(Update { time: t, clock: c, assign, origin: super::Origin { file, span } })
+        let since_start = t.exact.as_ref().zip(start.exact.as_ref()).and_then(|(t, s)| t.sub(s));
+        Some(Update { time: t.bounds, since_start, clock: c, assign, origin: super::Origin { file, span } })
     }
+}
+
+/// One state's entry in the initial set, as the scenario's updates need it.
+#[derive(Clone)]
+struct Initial {
+    range: Range,
+    span: Span,
+    /// The value, when the entry is a single one (`t = v`, or `t in [v, v]`).
+    single: Option<Value>,
 }

@@ -1,5 +1,6 @@
 //! `system` items: states, inputs with bounds, parameters, and one `der` per state.
 
+use super::exact::Value;
 use super::expr::Scope;
 use super::model::{Bounds, InputVar, ParamVar, Range, System, Var};
 use super::units::{Dim, Unit};
@@ -153,8 +154,21 @@ impl Checker<'_> {
         unit: Option<Unit>,
         what: &'static str,
     ) -> Option<Range> {
-        let lo = self.const_expr(file, &i.lo, what);
-        let hi = self.const_expr(file, &i.hi, what);
+        self.interval_ends(file, i, unit, what).map(|[lo, hi]| Range { lo: lo.bounds, hi: hi.bounds })
+    }
+
+    /// [`Checker::interval`] with the exact values of its ends. The ends are ordered
+    /// exactly when both are exact; otherwise the interval must be provably non-empty
+    /// (`lo.hi <= hi.lo`), since the engine would analyse a set that may be empty.
+    pub(super) fn interval_ends(
+        &mut self,
+        file: FileId,
+        i: &ast::Interval,
+        unit: Option<Unit>,
+        what: &'static str,
+    ) -> Option<[Value; 2]> {
+        let lo = self.constant(file, &i.lo, what);
+        let hi = self.constant(file, &i.hi, what);
         let ((lo, dlo), (hi, dhi)) = (lo?, hi?);
         let want = unit.map_or(Dim::Free, Dim::Known);
         for (d, e) in [(dlo, &i.lo), (dhi, &i.hi)] {
@@ -163,17 +177,35 @@ impl Checker<'_> {
                 return None;
             }
         }
-        if lo.lo > hi.hi {
-            self.push(
-                Diagnostic::error(Code::BadInterval, "interval is empty: its lower end is above its upper end")
-                    .at(file, i.span, "empty interval")
-                    .hint("write `[lo, hi]` with lo <= hi"),
-            );
-            return None;
+        match lo.above(&hi) {
+            Some(false) => Some([lo, hi]),
+            Some(true) => {
+                self.push(
+                    Diagnostic::error(Code::BadInterval, "interval is empty: its lower end is above its upper end")
+                        .at(file, i.span, "empty interval")
+                        .hint("write `[lo, hi]` with lo <= hi"),
+                );
+                None
+            }
+            None => {
+                self.push(
+                    Diagnostic::error(
+                        Code::BadInterval,
+                        "interval may be empty: its ends are equal up to rounding and cannot be ordered exactly",
+                    )
+                    .at(file, i.span, "ends not ordered exactly")
+                    .note(NOT_EXACT)
+                    .hint("write the ends with decimals, so that their order is decided exactly"),
+                );
+                None
+            }
         }
-        Some(Range { lo, hi })
     }
 }
+
+/// Why a constant has no exact value, for notes.
+pub(super) const NOT_EXACT: &str = "decimals (of up to 800 digits, within 10^±400) and their `+ - * /`, whole powers, \
+     `abs`, `min`, `max` and `clamp` are exact; `sin`, `cos`, `exp`, `tanh` and `sqrt` are not";
 
 fn m_span(m: &SysMember) -> crate::diag::Span {
     match m {

@@ -2,11 +2,13 @@
 //! (control steps), the expectation and the analysis options.
 
 use super::bounds;
+use super::exact::{Exact, Value};
 use super::model::{
     BinOp, Bounds, Control, Expectation, Method, Partition, Range, Train, Trigger, TriggerSyntax, Verify,
 };
 use super::names::Global;
 use super::netfile::Activation;
+use super::system::NOT_EXACT;
 use super::{At, Checker};
 use crate::diag::{Code, Diagnostic, FileId, Span};
 use crate::syntax::{self as ast, Expect, MethodSyntax, TrainOption, VerifyOption};
@@ -17,16 +19,37 @@ pub const DEFAULT_TAYLOR_ORDER: u32 = 4;
 /// Defaults of `train`.
 pub const DEFAULT_TRAIN_SAMPLES: u64 = 10_000;
 
-/// `duration / period` when it is a whole number of periods (exactly, for the decimals
-/// the source wrote: the interval of the ratio holds the exact ratio).
 /// The most control steps a horizon may have (the engine and the simulator keep per-step
 /// results; beyond this a hostile or mistyped horizon would exhaust memory).
 pub const MAX_HORIZON_STEPS: usize = 100_000;
 
-pub fn whole_steps(duration: Bounds, period: Bounds) -> Option<usize> {
-    let ratio = bounds::bin(BinOp::Div, duration, period)?;
-    let k = ((ratio.lo + ratio.hi) / 2.0).round();
-    ((0.0..1e9).contains(&k) && ratio.lo <= k && k <= ratio.hi).then_some(k as usize)
+/// How many control periods a duration is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Steps {
+    /// A whole number `k >= 0` of periods (saturated at `usize::MAX`).
+    Whole(usize),
+    /// Not a whole number of periods, or negative.
+    Off,
+    /// The interval of the ratio holds a whole number, but a time has no exact value, so
+    /// that the ratio is one cannot be shown.
+    Unproven,
+}
+
+/// `duration / period` in whole periods, decided exactly in decimal when both have exact
+/// values (`1.2 / 0.1` is 12, `1.00000000000000001 / 0.1` is not whole). Otherwise only a
+/// ratio whose interval holds no whole number is decided (`Off`); any other is `Unproven`:
+/// an interval cannot show that a value is exactly whole.
+pub fn steps(duration: &Value, period: &Value) -> Steps {
+    if let (Some(d), Some(p)) = (&duration.exact, &period.exact) {
+        return match d.ratio(p) {
+            Some(r) => r.whole().map_or(Steps::Off, Steps::Whole),
+            None => Steps::Off,
+        };
+    }
+    match bounds::bin(BinOp::Div, duration.bounds, period.bounds) {
+        Some(r) if r.hi < 0.0 || r.lo.ceil() > r.hi.floor() => Steps::Off,
+        _ => Steps::Unproven,
+    }
 }
 
 impl Checker<'_> {
@@ -54,7 +77,7 @@ impl Checker<'_> {
         let mut samples = None;
         let mut time_limit_s = None;
         let mut period_override = None;
-        let mut trigger_override: Option<(TriggerSyntax, Span)> = None;
+        let mut trigger_override: Option<(TriggerSyntax, Option<Exact>, Span)> = None;
         for o in &v.options {
             match o {
                 VerifyOption::Expect(e, span) => {
@@ -103,15 +126,15 @@ impl Checker<'_> {
                 }
                 VerifyOption::TimeLimit(e, span) => {
                     once(self, "time limit", *span);
-                    time_limit_s = self.time_value(file, e, "the time limit").map(|b| b.hi);
+                    time_limit_s = self.time_value(file, e, "the time limit").map(|v| v.bounds.hi);
                 }
                 VerifyOption::Every(e, span) => {
                     once(self, "every", *span);
-                    period_override = self.time_value(file, e, "the control period").map(|b| (b, *span));
+                    period_override = self.time_value(file, e, "the control period").map(|v| (v, *span));
                 }
                 VerifyOption::Trigger(t) => {
                     once(self, "trigger", t.span);
-                    trigger_override = self.trigger_syntax(file, t).map(|s| (s, t.span));
+                    trigger_override = self.trigger_syntax(file, t).map(|(s, exact)| (s, exact, t.span));
                 }
             }
         }
@@ -135,13 +158,15 @@ impl Checker<'_> {
             return;
         }
         let errors_before = self.error_count();
-        let period = period_override.map_or(p.period, |o| o.0);
+        let override_span = period_override.as_ref().map(|o| o.1);
+        let period = period_override.map_or(Value::new(p.period, p.period_exact.clone()), |o| o.0);
         // Where the trigger, and a period it must fit, were chosen: the overrides, if any.
-        let trigger_span = trigger_override.map_or(v.span, |t| t.1);
-        let fit_span = trigger_override.map(|t| t.1).or(period_override.map(|o| o.1)).unwrap_or(v.span);
+        let trigger_span = trigger_override.as_ref().map_or(v.span, |t| t.2);
+        let fit_span = trigger_override.as_ref().map(|t| t.2).or(override_span).unwrap_or(v.span);
         let hierarchical = matches!(p.control, Control::Hierarchical { .. });
-        let (p_name, p_trigger) = (p.name.clone(), p.trigger);
-        if let (Some((_, span)), false) = (trigger_override, hierarchical) {
+        let (p_name, p_trigger) = (p.name.clone(), p.trigger.map(|t| (t, p.trigger_exact.clone())));
+        if let (Some((_, _, span)), false) = (&trigger_override, hierarchical) {
+            let span = *span;
             self.push(
                 Diagnostic::error(Code::BadTrigger, format!("planner `{p_name}` has no behavior layer to trigger")).at(
                     file,
@@ -150,38 +175,54 @@ impl Checker<'_> {
                 ),
             );
         }
-        let trigger_syntax = trigger_override.map(|t| t.0).or(p_trigger);
+        let trigger_syntax = trigger_override.map(|t| (t.0, t.1)).or(p_trigger);
         let trigger = if hierarchical {
-            self.resolve_trigger(file, (trigger_span, fit_span), trigger_syntax, period, si)
+            self.resolve_trigger(file, (trigger_span, fit_span), trigger_syntax, &period, si)
         } else {
             None
         };
         let s = &self.model.scenarios[si];
-        let horizon_steps = whole_steps(s.horizon, period).filter(|k| *k > 0);
-        let (horizon, s_origin, s_name) = (s.horizon, s.origin, s.name.clone());
+        let horizon = Value::new(s.horizon, s.horizon_exact.clone());
+        let horizon_in_steps = steps(&horizon, &period);
+        let horizon_steps = match horizon_in_steps {
+            Steps::Whole(k) if k > 0 => Some(k),
+            _ => None,
+        };
+        let (s_origin, s_name) = (s.origin, s.name.clone());
         // A horizon taken from a reach obligation's time is reported with that obligation.
         let from_reach = s.reach.iter().any(|r| r.time == s.horizon);
         if horizon_steps.is_none() && !from_reach {
-            self.push(
+            let d = if horizon_in_steps == Steps::Unproven {
+                Diagnostic::error(
+                    Code::BadTime,
+                    format!("the horizon of `{s_name}` cannot be shown to be a whole number of control periods"),
+                )
+                .note(NOT_EXACT)
+                .hint("write the horizon and the period with decimals (e.g. `horizon 1.2 s`), so that the step count is decided exactly")
+            } else {
                 Diagnostic::error(
                     Code::BadTime,
                     format!("the horizon of `{s_name}` is not a whole number of control periods"),
                 )
-                .at(file, v.span, format!("control period {} s", show(period)))
-                .also(s_origin.file, s_origin.span, format!("horizon {} s", show(horizon)))
-                .hint("make the horizon a multiple of the period (the engine analyses whole steps)"),
-            );
+                .hint("make the horizon a multiple of the period (the engine analyses whole steps)")
+            };
+            self.push(d.at(file, v.span, format!("control period {} s", show(&period))).also(
+                s_origin.file,
+                s_origin.span,
+                format!("horizon {} s", show(&horizon)),
+            ));
         }
         if let Some(k) = horizon_steps.filter(|k| *k > MAX_HORIZON_STEPS) {
+            let count = if k == usize::MAX { format!("more than {}", usize::MAX - 1) } else { k.to_string() };
             self.push(
                 Diagnostic::error(
                     Code::TooManySteps,
                     format!(
-                        "the horizon of `{s_name}` is {k} control periods; at most {MAX_HORIZON_STEPS} are supported"
+                        "the horizon of `{s_name}` is {count} control periods; at most {MAX_HORIZON_STEPS} are supported"
                     ),
                 )
-                .at(file, v.span, format!("control period {} s", show(period)))
-                .also(s_origin.file, s_origin.span, format!("horizon {} s", show(horizon)))
+                .at(file, v.span, format!("control period {} s", show(&period)))
+                .also(s_origin.file, s_origin.span, format!("horizon {} s", show(&horizon)))
                 .hint("shorten the horizon or lengthen the control period (`every`)"),
             );
         }
@@ -190,35 +231,53 @@ impl Checker<'_> {
         let initial = self.model.scenarios[si].initial.clone();
         for u in &updates {
             let start = initial.get(u.clock).map_or(Bounds::point(0.0), |r| r.lo);
-            let after = bounds::bin(BinOp::Sub, u.time, start);
-            match after
-                .filter(|a| a.hi >= 0.0)
-                .and_then(|a| whole_steps(Bounds { lo: a.lo.max(0.0), hi: a.hi }, period))
-            {
-                Some(k) if horizon_steps.is_none_or(|h| k <= h) => update_steps.push(k),
-                _ => {
-                    self.push(
-                        Diagnostic::error(Code::UpdateOffStep, "this update does not fall on a control step within the horizon")
-                            .at(u.origin.file, u.origin.span, format!("{} s after the clock's start", show(after.unwrap_or(u.time))))
-                            .also(file, v.span, format!("control period {} s", show(period)))
-                            .hint("updates happen at control steps: the time since the clock's start must be a multiple of the period"),
-                    );
+            let after = bounds::bin(BinOp::Sub, u.time, start).map(|b| Value::new(b, u.since_start.clone()));
+            let at_step = after.as_ref().map_or(Steps::Off, |a| steps(a, &period));
+            let label = format!(
+                "{} s after the clock's start",
+                after.as_ref().map_or_else(|| show(&Value::new(u.time, None)), show)
+            );
+            let d = match at_step {
+                Steps::Whole(k) if horizon_steps.is_none_or(|h| k <= h) => {
+                    update_steps.push(k);
+                    continue;
                 }
-            }
+                Steps::Unproven => Diagnostic::error(Code::UpdateOffStep, "this update cannot be shown to fall on a control step")
+                    .note(NOT_EXACT)
+                    .hint("write the update time and the clock's start with decimals, so that the step is decided exactly"),
+                _ => Diagnostic::error(Code::UpdateOffStep, "this update does not fall on a control step within the horizon")
+                    .hint("updates happen at control steps: the time since the clock's start must be a multiple of the period"),
+            };
+            self.push(d.at(u.origin.file, u.origin.span, label).also(
+                file,
+                v.span,
+                format!("control period {} s", show(&period)),
+            ));
         }
         let mut reach_steps = Vec::new();
         for r in &self.model.scenarios[si].reach.clone() {
-            match whole_steps(r.time, period) {
-                Some(k) => reach_steps.push(k),
-                None => self.push(
-                    Diagnostic::error(
-                        Code::BadTime,
-                        format!("reach obligation `{}` is not at a control step", r.set.name),
-                    )
-                    .at(r.set.origin.file, r.set.origin.span, format!("at {} s", show(r.time)))
-                    .also(file, v.span, format!("control period {} s", show(period))),
+            let time = Value::new(r.time, r.time_exact.clone());
+            let d = match steps(&time, &period) {
+                Steps::Whole(k) => {
+                    reach_steps.push(k);
+                    continue;
+                }
+                Steps::Unproven => Diagnostic::error(
+                    Code::BadTime,
+                    format!("reach obligation `{}` cannot be shown to be at a control step", r.set.name),
+                )
+                .note(NOT_EXACT)
+                .hint("write its time and the period with decimals, so that the step is decided exactly"),
+                Steps::Off => Diagnostic::error(
+                    Code::BadTime,
+                    format!("reach obligation `{}` is not at a control step", r.set.name),
                 ),
-            }
+            };
+            self.push(d.at(r.set.origin.file, r.set.origin.span, format!("at {} s", show(&time))).also(
+                file,
+                v.span,
+                format!("control period {} s", show(&period)),
+            ));
         }
         let expectation = expect.and_then(|(e, span)| self.expectation(file, e, span, si));
         if self.error_count() != errors_before {
@@ -236,7 +295,7 @@ impl Checker<'_> {
             update_steps,
             reach_steps,
             trigger,
-            period,
+            period: period.bounds,
             root: at.loaded.root,
             origin: at.origin(v.span),
         });
@@ -248,14 +307,14 @@ impl Checker<'_> {
         &mut self,
         file: FileId,
         spans: (Span, Span),
-        t: Option<TriggerSyntax>,
-        period: Bounds,
+        t: Option<(TriggerSyntax, Option<Exact>)>,
+        period: &Value,
         scenario: usize,
     ) -> Option<Trigger> {
         Some(match t {
             None => Trigger::Every { steps: 1 },
-            Some(TriggerSyntax::Once) => Trigger::Once,
-            Some(TriggerSyntax::OnUpdate) => {
+            Some((TriggerSyntax::Once, _)) => Trigger::Once,
+            Some((TriggerSyntax::OnUpdate, _)) => {
                 if self.model.scenarios[scenario].updates.is_empty() {
                     let name = self.model.scenarios[scenario].name.clone();
                     self.push(
@@ -269,21 +328,28 @@ impl Checker<'_> {
                 }
                 Trigger::OnUpdate
             }
-            Some(TriggerSyntax::EverySeconds(d)) => match whole_steps(d, period).filter(|k| *k > 0) {
-                Some(steps) => Trigger::Every { steps },
-                None => {
-                    self.push(
-                        Diagnostic::error(
-                            Code::BadTrigger,
-                            "the trigger interval is not a whole number of control periods",
-                        )
-                        .at(file, spans.1, format!("trigger every {} s, control period {} s", show(d), show(period)))
-                        .hint("the behavior layer runs at control steps: use a multiple of the period"),
-                    );
-                    return None;
-                }
-            },
+            Some((TriggerSyntax::EverySeconds(d), exact)) => {
+                Trigger::Every { steps: self.trigger_steps(file, spans.1, &Value::new(d, exact), period)? }
+            }
         })
+    }
+
+    /// The control steps of `trigger every D` with `period`, reported at `span` when `D`
+    /// is not (or not provably) a whole number of periods.
+    pub(super) fn trigger_steps(&mut self, file: FileId, span: Span, every: &Value, period: &Value) -> Option<usize> {
+        let d = match steps(every, period) {
+            Steps::Whole(k) if k > 0 => return Some(k),
+            Steps::Unproven => Diagnostic::error(
+                Code::BadTrigger,
+                "the trigger interval cannot be shown to be a whole number of control periods",
+            )
+            .note(NOT_EXACT)
+            .hint("write the trigger interval and the period with decimals, so that the steps are decided exactly"),
+            _ => Diagnostic::error(Code::BadTrigger, "the trigger interval is not a whole number of control periods")
+                .hint("the behavior layer runs at control steps: use a multiple of the period"),
+        };
+        self.push(d.at(file, span, format!("trigger every {} s, control period {} s", show(every), show(period))));
+        None
     }
 
     fn expectation(&mut self, file: FileId, e: &Expect, span: Span, scenario: usize) -> Option<Expectation> {
@@ -488,9 +554,14 @@ impl Checker<'_> {
     }
 }
 
-/// A time for messages: the shortest decimal of the interval's midpoint.
-pub(super) fn show(b: Bounds) -> String {
+/// A constant for messages: its exact decimal when it has a short one, else `about` the
+/// interval's midpoint to 9 places.
+pub(super) fn show(v: &Value) -> String {
+    if let Some(s) = v.exact.as_ref().and_then(|q| q.to_decimal(30)).filter(|s| s.len() <= 40) {
+        return s;
+    }
+    let b = v.bounds;
     let m = if b.is_point() { b.lo } else { (b.lo + b.hi) / 2.0 };
     let s = format!("{m:.9}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
+    format!("about {}", s.trim_end_matches('0').trim_end_matches('.'))
 }
