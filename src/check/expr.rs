@@ -725,6 +725,27 @@ impl Checker<'_> {
                 Dim::Free => Dim::Free,
             },
         };
+        if let (Func::Clamp, [_, (lo, _), (hi, _)]) = (func, lowered.as_slice()) {
+            if let (Some(lo), Some(hi)) = (lo.as_const(), hi.as_const()) {
+                let lo = Value::new(lo, self.exact(&args[1], scope.system));
+                let hi = Value::new(hi, self.exact(&args[2], scope.system));
+                if lo.above(&hi) == Some(true) {
+                    self.push(
+                        Diagnostic::error(
+                            Code::ClampBounds,
+                            format!(
+                                "`clamp` bounds are out of order: the lower bound {} is above the upper bound {}",
+                                super::verify::show(&lo),
+                                super::verify::show(&hi)
+                            ),
+                        )
+                        .at(file, e.span, "lower bound above upper bound")
+                        .hint("swap the bounds: clamp(x, lo, hi) needs lo <= hi"),
+                    );
+                    return None;
+                }
+            }
+        }
         let args = lowered.into_iter().map(|l| l.0).collect();
         self.folded(Expr::Call { func, args }, dim, e.span, file)
     }

@@ -55,6 +55,7 @@ codes! {
     ConstCycle = "E0206", "constants defined in terms of each other";
     ConstUndefined = "E0207", "constant is undefined (division by zero, square root of a negative)";
     ConditionalNotAllowed = "E0208", "conditional expression outside a planner";
+    ClampBounds = "E0209", "`clamp` bounds out of order";
     // Units
     UnitMismatch = "E0301", "unit mismatch";
     BadUnit = "E0302", "unit not allowed here";
