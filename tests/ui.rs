@@ -521,6 +521,7 @@ fn hostile_decimals_stay_small() {
         ))
     };
     assert_eq!(run("1 s", "1e-99999999 s"), ["E0608"]); // not positive (below every double)
+    assert_eq!(run("1 s", "1e99999999 s"), ["E0008"]);
     assert_eq!(run("1e-300 s", "1e-300 s"), Vec::<String>::new());
     assert_eq!(run("1e-300 s", "1e300 s"), ["E0611"]);
     // 1 + 1e-500 is exact in no representation here: the horizon cannot be shown whole.

@@ -30,18 +30,21 @@ impl Checker<'_> {
             origin: at.origin(s.name.span),
             ok: false,
         };
+        let mut complete = false;
         if let Some(system) = self.resolve(at.file, &s.system, "a system", |g| match g {
             Global::System(i) => Some(*i),
             _ => None,
         }) {
             scenario.system = system;
-            self.scenario_body(at, &mut scenario);
+            complete = self.scenario_body(at, &mut scenario);
         }
-        scenario.ok = scenario.system != usize::MAX && self.error_count() == errors_before;
+        scenario.ok = complete && self.error_count() == errors_before;
         self.model.scenarios.push(scenario);
     }
 
-    fn scenario_body(&mut self, at: At<ast::Scenario>, out: &mut Scenario) {
+    /// Checks the members into `out`; false when a part has no value although nothing new
+    /// was reported (a number the parser already rejected, say).
+    fn scenario_body(&mut self, at: At<ast::Scenario>, out: &mut Scenario) -> bool {
         let s = at.item;
         let file = at.file;
         let system = out.system;
@@ -51,6 +54,7 @@ impl Checker<'_> {
         let mut horizon: Option<Value> = None;
         // A horizon that was given but is invalid is reported where it stands, not as missing.
         let mut horizon_given = false;
+        let mut complete = true;
         let mut set_names: HashMap<String, Span> = HashMap::new();
         let mut name_set = |this: &mut Self, name: &ast::Name| {
             if let Some(prev) = set_names.get(&name.text) {
@@ -156,7 +160,10 @@ impl Checker<'_> {
             Some(h) => h,
             None => match out.reach.iter().max_by(|a, b| a.time.hi.total_cmp(&b.time.hi)) {
                 Some(r) => Value::new(r.time, r.time_exact.clone()),
-                None if horizon_given => Value::point(0.0),
+                None if horizon_given => {
+                    complete = false;
+                    Value::point(0.0)
+                }
                 None => {
                     self.push(
                         Diagnostic::error(Code::MissingHorizon, format!("scenario `{}` has no horizon", s.name.text))
@@ -181,6 +188,7 @@ impl Checker<'_> {
         }
         out.horizon = horizon.bounds;
         out.horizon_exact = horizon.exact;
+        complete
     }
 
     fn initial_entry(
