@@ -9,7 +9,7 @@ use super::sets::{box_may_meet, may_meet, surely_inside, tau_piece, time_piece};
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
-use crate::numeric::{Chunking, FlowError, Input, Interval, TaylorModel, flowpipe_until, flowpipe_wrapped};
+use crate::numeric::{Chunking, FlowError, Input, Interval, TaylorModel, flowpipe_until, flowpipe_wrapped, stiffness};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
 const REFINE_PIECES: [usize; 2] = [4, 16];
@@ -285,10 +285,16 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
 const FALLBACK_CHUNKS: u64 = 1 << 10;
 
 /// The flowpipe of one control step: the validated integrator over the period, or, where
-/// it fails, the same in chunks with shrink wrapping between them (a stiff plant, or a
-/// remainder that wraps over many sub-steps); the first error when both fail.
+/// it fails on a stiff step (estimated `L h` above a quarter of the sub-steps it may take:
+/// a smaller cell would fail too), the same in chunks with shrink wrapping between them;
+/// the first error when both fail. On a step that is not stiff, a failure is the cell's
+/// size, and splitting is cheaper than chunks.
 fn flow(ctx: &Ctx<'_>, x0: &[TaylorModel], inputs: &[Input]) -> Result<crate::numeric::Flowpipe, FlowError> {
     flowpipe_until(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &ctx.settings).or_else(|e| {
+        let lh = stiffness(&ctx.flow, x0, inputs, &ctx.params) * ctx.period.hi();
+        if lh.is_nan() || lh <= ctx.settings.max_segments as f64 / 4.0 {
+            return Err(e);
+        }
         let chunking = Chunking { max_chunks: FALLBACK_CHUNKS, accuracy: 1e-3 };
         flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &ctx.settings, &chunking).map_err(|_| e)
     })

@@ -16,7 +16,7 @@ pub mod taylor;
 
 pub use flow::{
     Chunking, Expr, FlowError, FlowSettings, Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until,
-    flowpipe_wrapped,
+    flowpipe_wrapped, stiffness,
 };
 pub use interval::{DivByZero, DomainError, Interval, IntervalError};
 pub use taylor::{Polynomial, TaylorModel, TmError, Univariate};

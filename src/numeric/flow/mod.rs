@@ -16,4 +16,4 @@ mod wrapped;
 pub use expr::Expr;
 pub use pipe::{Flowpipe, Input, Segment, flowpipe, flowpipe_steps, flowpipe_until};
 pub use settings::{FlowError, FlowSettings};
-pub use wrapped::{Chunking, flowpipe_wrapped};
+pub use wrapped::{Chunking, flowpipe_wrapped, stiffness};

@@ -145,3 +145,49 @@ pub fn flowpipe_wrapped(
     }
     Ok(Flowpipe { segments, end })
 }
+
+/// An estimate (no claim) of the plant's stiffness near `init`: the largest row sum of
+/// `|df/dx|`, from the linear coefficients of `f` on a box around the models' ranges (each
+/// widened to at least 1e-6 of its magnitude), the inputs and parameters at their ranges.
+/// `L h` far above the sub-steps a flowpipe may take says that the step is stiff: a
+/// smaller cell will not verify either, chunks with shrink wrapping may.
+pub fn stiffness(rhs: &[Expr], init: &[TaylorModel], inputs: &[Input], params: &[Interval]) -> f64 {
+    let order = init.first().map_or(1, TaylorModel::order);
+    let boxes: Vec<Interval> = init
+        .iter()
+        .map(|m| {
+            let b = m.bound();
+            let r = (1e-6 * (b.mag() + 1.0)).max(b.width_up() * 0.5);
+            Interval::from_bounds(b.mid() - r, b.mid() + r)
+        })
+        .collect();
+    let Ok(x) = TaylorModel::from_box(&boxes, order) else { return f64::INFINITY };
+    let n = x.len();
+    let constant = |iv: Interval| TaylorModel::constant(n, order, iv);
+    let us: Result<Vec<TaylorModel>, _> = inputs
+        .iter()
+        .map(|u| match u {
+            Input::Model(m) => constant(m.bound()),
+            Input::Interval(iv) => constant(*iv),
+        })
+        .collect();
+    let ps: Result<Vec<TaylorModel>, _> = params.iter().map(|p| constant(*p)).collect();
+    let (Ok(us), Ok(ps)) = (us, ps) else { return f64::INFINITY };
+    let env = super::expr::Env { states: &x, inputs: &us, params: &ps };
+    let Some(like) = x.first() else { return 0.0 };
+    let mut worst = 0.0f64;
+    for f in rhs {
+        let Ok(m) = f.eval_tm(&env, like) else { return f64::INFINITY };
+        let mut row = 0.0;
+        for (exps, c) in m.poly().terms() {
+            if let Some(j) = (exps.iter().sum::<u32>() == 1).then(|| exps.iter().position(|e| *e == 1)).flatten() {
+                let rad = 0.5 * boxes[j].width_up();
+                if rad > 0.0 {
+                    row += c.abs() / rad;
+                }
+            }
+        }
+        worst = worst.max(row);
+    }
+    worst
+}
