@@ -141,7 +141,9 @@ impl Checker<'_> {
                 }
             }
         }
-        out.updates.sort_by(|a, b| a.time.lo.total_cmp(&b.time.lo));
+        // Updates stay in source order: updates of one step apply in that order (each
+        // update's time is in its own clock, so times do not order them; the plan orders
+        // them by step, stably).
         let missing: Vec<String> = (0..n)
             .filter(|i| initial[*i].is_none())
             .map(|i| self.model.systems[system].states[i].name.clone())

@@ -375,11 +375,14 @@ pub(super) fn step_modes(
     k: usize,
     current: Option<usize>,
 ) -> Result<Vec<Option<usize>>, Why> {
-    Ok(match &ctx.plan.controller.trigger {
-        Some(t) if triggers(t, k, ctx.plan) => {
-            possible_modes(eval, &ctx.plan.controller.control)?.into_iter().map(Some).collect()
-        }
-        _ => vec![current],
+    // Without a trigger a hierarchical planner's behavior layer runs at every step (as
+    // the simulator reads it; the checker always resolves one).
+    let hierarchical = matches!(ctx.plan.controller.control, Control::Hierarchical { .. });
+    let fires = ctx.plan.controller.trigger.as_ref().is_none_or(|t| triggers(t, k, ctx.plan));
+    Ok(if hierarchical && fires {
+        possible_modes(eval, &ctx.plan.controller.control)?.into_iter().map(Some).collect()
+    } else {
+        vec![current]
     })
 }
 

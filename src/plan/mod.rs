@@ -228,7 +228,8 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
             .collect(),
         flow: sys.flow.iter().map(|f| f.clone().unwrap_or(Expr::constant(Bounds::point(0.0)))).collect(),
     };
-    let updates = scenario
+    // By step, and in source order within a step (a stable sort): the order they apply in.
+    let mut updates: Vec<UpdatePlan> = scenario
         .updates
         .iter()
         .zip(&v.update_steps)
@@ -238,6 +239,7 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
             source: source_ref(sources, u.origin),
         })
         .collect();
+    updates.sort_by_key(|u| u.step);
     let setup = ScenarioPlan {
         initial: scenario.initial.clone(),
         updates,

@@ -217,7 +217,9 @@ fn error_bounds(net: &Network, polys: &[TaylorModel], mid: &[f64], rad: &[f64], 
     let n = mid.len();
     let active = degs.iter().filter(|&&d| d > 0).count();
     let mut s = 2usize;
-    while (s + 1).checked_pow(active as u32).is_some_and(|t| t <= BERNSTEIN_SAMPLE_BUDGET) {
+    // With no active input (a point cell) one sample is the whole grid: (s + 1)^0 = 1 would
+    // never exceed the budget.
+    while active > 0 && (s + 1).checked_pow(active as u32).is_some_and(|t| t <= BERNSTEIN_SAMPLE_BUDGET) {
         s += 1;
     }
     let grid: Vec<f64> = (0..s).map(|q| -1.0 + (2 * q + 1) as f64 / s as f64).collect();
