@@ -1,0 +1,207 @@
+//! Differential testing of the engine (issue 14): random specs from a fixed seed, each
+//! verified by `hnnc::engine::verify` and its answer checked by an independent simulator
+//! (`tests/differential/`, see `tests/differential/mod.rs`): SAFE flowpipes must hold
+//! every simulated trajectory and certified windows no avoided state, UNSAFE
+//! counterexamples must be real, and `hnnc::sim` must agree with the independent
+//! simulator; every plan is also compared with the source it was generated from.
+//!
+//! The fixed-seed run: 64 specs, 101 verify blocks (62 SAFE, 34 UNSAFE, 5 UNKNOWN), 20,200
+//! independent trajectories (4,848 also replayed by `hnnc::sim`) in 55 s of wall time for
+//! the whole `cargo test --release --test differential` (67 s of CPU; 2 cores shared, load
+//! average 3 to 4), 32 s of it in the engine. `HNNC_DIFF_SPECS=N` runs another count;
+//! `cargo bench --bench differential` runs any seed, many more specs.
+//!
+//! Constructs of known engine bugs are not generated here (`generate::Known`); the saved
+//! cases that show them are listed in [`KNOWN_FAILING`].
+
+#[path = "differential/mod.rs"]
+mod differential;
+
+use differential::run::{self, Config, Outcome};
+
+/// Seed of the CI run.
+const SEED: u64 = 14;
+/// Specs verified in the CI run.
+const SPECS: u64 = 64;
+
+#[test]
+fn precedence_is_printed() {
+    use differential::expr::{E, bin, text, var};
+    let x = || var("x");
+    assert_eq!(text(&E::Neg(Box::new(E::Pow(Box::new(x()), 2)))), "-x^2");
+    assert_eq!(text(&E::Pow(Box::new(E::Neg(Box::new(x()))), 2)), "(-x)^2");
+    assert_eq!(text(&bin('-', x(), bin('-', x(), x()))), "x - (x - x)");
+    assert_eq!(text(&bin('*', bin('+', x(), x()), E::Neg(Box::new(x())))), "(x + x) * -x");
+}
+
+#[test]
+fn every_generated_spec_checks() {
+    let root = std::env::temp_dir().join(format!("hnnc-differential-check-{}", std::process::id()));
+    let mut bad = Vec::new();
+    for seed in 0..300u64 {
+        let dir = root.join(format!("seed-{seed}"));
+        if let Err(e) = run::prepare(seed, Default::default(), &dir) {
+            bad.push(format!("seed {seed}: {e}"));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let _ = std::fs::remove_dir_all(&root);
+    assert!(bad.is_empty(), "{} generated specs do not check:\n{}", bad.len(), bad.join("\n\n"));
+}
+
+#[test]
+fn engine_agrees_with_independent_simulation() {
+    let cfg = Config::new("ci");
+    let t0 = std::time::Instant::now();
+    let mut total = Outcome::default();
+    let specs: u64 = std::env::var("HNNC_DIFF_SPECS").ok().and_then(|s| s.parse().ok()).unwrap_or(SPECS);
+    for i in 0..specs {
+        let seed = SEED * 1_000_003 + i;
+        let t = std::time::Instant::now();
+        let o = run::run_seed(seed, &cfg);
+        eprintln!(
+            "seed {seed}: {:.1} s ({:.1} s engine), {} blocks, {} safe, {} unsafe, {} unknown, {} findings",
+            t.elapsed().as_secs_f64(),
+            o.engine_s,
+            o.blocks,
+            o.safe,
+            o.unsafe_,
+            o.unknown,
+            o.findings.len()
+        );
+        for f in &o.findings {
+            eprintln!("  [{}] {}: {}", f.kind, f.block, f.detail);
+        }
+        total.add(&o);
+    }
+    let _ = std::fs::remove_dir_all(&cfg.root);
+    eprintln!(
+        "{specs} specs, {} blocks: {} SAFE, {} UNSAFE, {} UNKNOWN; {} trajectories, {} compared with hnnc::sim; {:.1} s ({:.1} s in the engine)",
+        total.blocks,
+        total.safe,
+        total.unsafe_,
+        total.unknown,
+        total.trajectories,
+        total.compared,
+        t0.elapsed().as_secs_f64(),
+        total.engine_s
+    );
+    assert!(total.findings.is_empty(), "{} findings (see above)", total.findings.len() + total.more);
+}
+
+/// Prints the generated spec of `HNNC_DIFF_SEED` (and writes it with its networks to
+/// `HNNC_DIFF_OUT` when set): `cargo test --release --test differential show -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn show() {
+    let seed: u64 = std::env::var("HNNC_DIFF_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(SEED * 1_000_003);
+    let dir = match std::env::var_os("HNNC_DIFF_OUT") {
+        Some(d) => std::path::PathBuf::from(d),
+        None => std::env::temp_dir().join(format!("hnnc-differential-show-{}", std::process::id())),
+    };
+    let known =
+        differential::generate::Known { bernstein: false, cross_clock: std::env::var_os("HNNC_DIFF_KNOWN").is_some() };
+    match run::prepare(seed, known, &dir) {
+        Ok((d, _)) => println!("{}", d.render()),
+        Err(e) => println!("{e}"),
+    }
+}
+
+/// How a known failing case fails.
+enum Fails {
+    /// The harness reports findings.
+    Findings,
+    /// `hnnc verify` does not return (checked with a 20 s limit on the process).
+    Hangs,
+}
+
+/// Saved cases (`tests/differential/cases/*.hnn`, minimised from harness findings) that
+/// still fail, with why; [`saved_cases`] skips them until the engine is fixed. Every other
+/// saved case must pass the same checks as a generated spec.
+const KNOWN_FAILING: &[(&str, Fails, &str)] = &[
+    (
+        "bernstein_point_hang.hnn",
+        Fails::Hangs,
+        "`method bernstein` never returns on a point cell (every network input of radius 0): \
+         the sample-grid loop of nn::bounds::bernstein::error_bounds does not end",
+    ),
+    (
+        "update_order_two_clocks.hnn",
+        Fails::Findings,
+        "same-step updates timed by two clocks are applied in the order of their written times, \
+         not in source order (src/check/scenario.rs sorts by `time.lo`): SAFE where the spec is UNSAFE",
+    ),
+];
+
+fn cases_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/differential/cases")
+}
+
+#[test]
+fn saved_cases() {
+    let mut specs: Vec<std::path::PathBuf> = std::fs::read_dir(cases_dir())
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    specs.retain(|p| p.extension().is_some_and(|x| x == "hnn"));
+    specs.sort();
+    let cfg = Config::new("cases");
+    let mut failed = Vec::new();
+    for spec in &specs {
+        let name = spec.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if let Some((_, _, why)) = KNOWN_FAILING.iter().find(|k| k.0 == name) {
+            eprintln!("{name}: skipped (known failing: {why})");
+            continue;
+        }
+        let o = run::run_file(spec, &cfg);
+        eprintln!("{name}: {} blocks, {} safe, {} unsafe, {} unknown", o.blocks, o.safe, o.unsafe_, o.unknown);
+        for f in &o.findings {
+            failed.push(format!("{name} [{}] {}: {}", f.kind, f.block, f.detail));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&cfg.root);
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}
+
+/// Every known failing case still fails (remove it from [`KNOWN_FAILING`] when it passes):
+/// `cargo test --release --test differential known_failing -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn known_failing_cases_still_fail() {
+    let cfg = Config::new("known");
+    for (name, fails, why) in KNOWN_FAILING {
+        let spec = cases_dir().join(name);
+        eprintln!("{name} ({why}):");
+        match fails {
+            Fails::Findings => {
+                let o = run::run_file(&spec, &cfg);
+                for f in &o.findings {
+                    eprintln!("  [{}] {}: {}", f.kind, f.block, f.detail);
+                }
+                assert!(!o.findings.is_empty(), "{name} passes now: remove it from KNOWN_FAILING");
+            }
+            Fails::Hangs => {
+                let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc"))
+                    .args(["verify", &spec.display().to_string(), "--time-limit", "3", "--quiet"])
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .spawn()
+                    .expect("hnnc runs");
+                let t0 = std::time::Instant::now();
+                let done = loop {
+                    if let Ok(Some(_)) = child.try_wait() {
+                        break true;
+                    }
+                    if t0.elapsed().as_secs() >= 20 {
+                        let _ = child.kill();
+                        let _ = child.wait();
+                        break false;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                };
+                eprintln!("  `hnnc verify` {}", if done { "returned" } else { "did not return within 20 s" });
+                assert!(!done, "{name} returns now: remove it from KNOWN_FAILING and check it with the harness");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&cfg.root);
+}
