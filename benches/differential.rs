@@ -9,6 +9,7 @@
 //! are generated unless `--avoid-known`; `method bernstein` (which does not return) only
 //! with `--bernstein`.
 //!
+//! Each worker also runs the boundary case of its seed (`tests/differential/boundary.rs`).
 //! Prints one line per spec with findings (every spec with `--verbose`), then a summary:
 //! specs, blocks, SAFE/UNSAFE/UNKNOWN counts, trajectories, the constructs covered, and
 //! every finding with its seed. Reproduce a spec with
@@ -56,8 +57,11 @@ fn unescape(s: &str) -> String {
 fn worker(seed: u64, known: differential::generate::Known) {
     let mut cfg = Config::new(&format!("bench-{seed}"));
     cfg.known = known;
-    let o = run::run_seed(seed, &cfg);
+    let mut o = run::run_seed(seed, &cfg);
+    let b = run::run_boundary(seed, &cfg);
     let _ = std::fs::remove_dir_all(&cfg.root);
+    println!("BOUNDARY\t{}\t{}\t{}\t{}", b.blocks, b.safe, b.unsafe_, b.unknown);
+    o.findings.extend(b.findings);
     println!(
         "RESULT\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}",
         o.blocks, o.safe, o.unsafe_, o.unknown, o.trajectories, o.compared, o.engine_s, o.more
@@ -70,8 +74,19 @@ fn worker(seed: u64, known: differential::generate::Known) {
     }
 }
 
-const KINDS: [&str; 10] =
-    ["flowpipe", "unsafe", "reach", "window", "counterexample", "sim", "plan", "generator", "hang", "crash"];
+const KINDS: [&str; 11] = [
+    "flowpipe",
+    "unsafe",
+    "reach",
+    "window",
+    "counterexample",
+    "sim",
+    "plan",
+    "generator",
+    "boundary",
+    "hang",
+    "crash",
+];
 
 fn kind(k: &str) -> &'static str {
     KINDS.iter().copied().find(|x| *x == k).unwrap_or("crash")
@@ -109,9 +124,12 @@ fn feature(f: &str) -> Option<&'static str> {
     NAMES.iter().copied().find(|n| *n == f)
 }
 
-/// Runs spec `seed` in a child process (a `hang` or `crash` finding when it gives no result).
-fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> Outcome {
+/// Runs spec `seed` and its boundary case in a child process (a `hang` or `crash` finding
+/// when it gives no result): the spec's outcome (with both's findings), and the boundary
+/// case's verdict counts.
+fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> (Outcome, Outcome) {
     let mut o = Outcome::default();
+    let mut b = Outcome::default();
     let spawned = Command::new(exe)
         .args(["--worker", &seed.to_string()])
         .args(pass)
@@ -126,7 +144,7 @@ fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> Outcome {
                 block: String::new(),
                 detail: format!("cannot run a worker: {e}"),
             });
-            return o;
+            return (o, b);
         }
     };
     let t0 = Instant::now();
@@ -162,6 +180,13 @@ fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> Outcome {
                 o.engine_s = f[7].parse().unwrap_or(0.0);
                 o.more = n(8);
             }
+            Some("BOUNDARY") if f.len() == 5 => {
+                let n = |i: usize| f[i].parse::<usize>().unwrap_or(0);
+                b.blocks = n(1);
+                b.safe = n(2);
+                b.unsafe_ = n(3);
+                b.unknown = n(4);
+            }
             Some("FEATURE") if f.len() == 2 => o.features.extend(feature(f[1])),
             Some("FINDING") if f.len() == 4 => {
                 o.findings.push(Finding { kind: kind(f[1]), block: unescape(f[2]), detail: unescape(f[3]) })
@@ -180,7 +205,7 @@ fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> Outcome {
             detail,
         });
     }
-    o
+    (o, b)
 }
 
 fn main() {
@@ -210,6 +235,7 @@ fn main() {
     let t0 = Instant::now();
     let next = AtomicU64::new(0);
     let total = Mutex::new(Outcome::default());
+    let boundary = Mutex::new(Outcome::default());
     let features: Mutex<BTreeMap<&'static str, u64>> = Mutex::new(BTreeMap::new());
     let failing: Mutex<Vec<(u64, Vec<Finding>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -221,7 +247,10 @@ fn main() {
                         break;
                     }
                     let spec_seed = seed.wrapping_add(i);
-                    let o = child(&exe, spec_seed, timeout, &pass);
+                    let (o, b) = child(&exe, spec_seed, timeout, &pass);
+                    if let Ok(mut t) = boundary.lock() {
+                        t.add(&b);
+                    }
                     if verbose || !o.findings.is_empty() {
                         println!(
                             "seed {spec_seed}: {} blocks, {} safe, {} unsafe, {} unknown, {} findings",
@@ -265,6 +294,11 @@ fn main() {
     println!(
         "| {specs} | {} | {} | {} | {} | {} | {} | {secs:.0} | {:.0} |",
         total.blocks, total.safe, total.unsafe_, total.unknown, total.trajectories, total.compared, total.engine_s
+    );
+    let b = boundary.into_inner().unwrap_or_default();
+    println!(
+        "\nBoundary cases (exact extreme on a closed or open unsafe set): {} blocks, {} SAFE, {} UNSAFE, {} UNKNOWN",
+        b.blocks, b.safe, b.unsafe_, b.unknown
     );
     println!("\nConstructs (specs using each):");
     for (f, n) in features.into_inner().unwrap_or_default() {

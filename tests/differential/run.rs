@@ -673,3 +673,57 @@ pub fn features(d: &Draft, plans: &[ReachPlan]) -> Vec<&'static str> {
     add(plans.len() > 1, "two blocks");
     f
 }
+
+/// Runs the boundary case of `seed` ([`super::boundary`]): the engine must not give the
+/// answer the exact decimal extreme rules out; an UNSAFE answer's counterexample is
+/// checked as usual.
+pub fn run_boundary(seed: u64, cfg: &Config) -> Outcome {
+    let mut out = Outcome::default();
+    let case = super::boundary::case(seed);
+    let dir = cfg.root.join(format!("boundary-{seed}"));
+    let plans =
+        write_files(&dir, &[("spec.hnn".to_string(), case.text.clone())]).and_then(|_| plans_of(&dir.join("spec.hnn")));
+    let plans = match plans {
+        Ok(p) => p,
+        Err(e) => {
+            out.findings.push(Finding {
+                kind: "generator",
+                block: String::new(),
+                detail: format!("{e}\n{}", case.text),
+            });
+            return out;
+        }
+    };
+    for plan in &plans {
+        let mut rep = Report { block: block_name(plan), out: &mut out, counts: Vec::new() };
+        let Ok(nets) = hnnc::sim::load_networks(plan) else { continue };
+        let t0 = Instant::now();
+        let res = engine::verify(plan, &nets, engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None });
+        rep.out.engine_s += t0.elapsed().as_secs_f64();
+        rep.out.blocks += 1;
+        match res.verdict {
+            Verdict::Safe => rep.out.safe += 1,
+            Verdict::Unsafe => rep.out.unsafe_ += 1,
+            Verdict::Unknown => rep.out.unknown += 1,
+        }
+        let wrong = match (case.forbidden, res.verdict) {
+            (super::boundary::Forbidden::Safe, Verdict::Safe) => {
+                Some("SAFE, but the exact trajectory touches the closed unsafe set")
+            }
+            (super::boundary::Forbidden::Unsafe, Verdict::Unsafe) => {
+                Some("UNSAFE, but the exact trajectory stays out of the open unsafe set")
+            }
+            _ => None,
+        };
+        if let Some(w) = wrong {
+            rep.add("boundary", format!("{w} (the rate is {}): {}\n{}", case.how, res.reason, case.text));
+        }
+        if res.verdict == Verdict::Unsafe {
+            if let Ok(sim) = Sim::new(plan) {
+                unsafe_checks(plan, &sim, &res, &mut rep);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    out
+}
