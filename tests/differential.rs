@@ -6,10 +6,11 @@
 //! simulator; every plan is also compared with the source it was generated from.
 //!
 //! The fixed-seed run: 64 specs, 101 verify blocks (62 SAFE, 34 UNSAFE, 5 UNKNOWN), 20,200
-//! independent trajectories (4,848 also replayed by `hnnc::sim`) in 55 s of wall time for
-//! the whole `cargo test --release --test differential` (67 s of CPU; 2 cores shared, load
-//! average 3 to 4), 32 s of it in the engine. `HNNC_DIFF_SPECS=N` runs another count;
-//! `cargo bench --bench differential` runs any seed, many more specs.
+//! independent trajectories (4,848 also replayed by `hnnc::sim`), plus 120 boundary specs
+//! (`tests/differential/boundary.rs`): the whole `cargo test --release --test differential`
+//! takes 55 to 80 s of wall time on the 2 shared cores (load average 3 to 4.5), about 60 s
+//! of CPU, 30 to 40 s of it in the engine. `HNNC_DIFF_SPECS=N` runs another count;
+//! `cargo bench --bench differential` runs any seed and many more specs.
 //!
 //! Constructs of known engine bugs are not generated here (`generate::Known`); the saved
 //! cases that show them are listed in [`KNOWN_FAILING`].
@@ -23,6 +24,8 @@ use differential::run::{self, Config, Outcome};
 const SEED: u64 = 14;
 /// Specs verified in the CI run.
 const SPECS: u64 = 64;
+/// Boundary specs in the CI run.
+const BOUNDARY: u64 = 120;
 
 #[test]
 fn precedence_is_printed() {
@@ -89,6 +92,26 @@ fn engine_agrees_with_independent_simulation() {
     assert!(total.findings.is_empty(), "{} findings (see above)", total.findings.len() + total.more);
 }
 
+/// Boundary cases: a decimal rate, start, period or jump puts the exact extreme on the
+/// unsafe set's boundary; the engine must not answer SAFE for a closed set, nor UNSAFE
+/// for an open one.
+#[test]
+fn boundary_cases() {
+    let cfg = Config::new("boundary");
+    let mut total = Outcome::default();
+    for seed in 0..BOUNDARY {
+        let o = run::run_boundary(seed, &cfg);
+        total.add(&o);
+    }
+    let _ = std::fs::remove_dir_all(&cfg.root);
+    eprintln!(
+        "{BOUNDARY} boundary specs: {} SAFE, {} UNSAFE, {} UNKNOWN ({:.1} s in the engine)",
+        total.safe, total.unsafe_, total.unknown, total.engine_s
+    );
+    let msgs: Vec<String> = total.findings.iter().map(|f| format!("[{}] {}", f.kind, f.detail)).collect();
+    assert!(msgs.is_empty(), "{}", msgs.join("\n\n"));
+}
+
 /// Prints the generated spec of `HNNC_DIFF_SEED` (and writes it with its networks to
 /// `HNNC_DIFF_OUT` when set): `cargo test --release --test differential show -- --ignored --nocapture`.
 #[test]
@@ -124,6 +147,12 @@ const KNOWN_FAILING: &[(&str, Fails, &str)] = &[
         Fails::Hangs,
         "`method bernstein` never returns on a point cell (every network input of radius 0): \
          the sample-grid loop of nn::bounds::bernstein::error_bounds does not end",
+    ),
+    (
+        "reset_state_unsafe_rk4.hnn",
+        Fails::Findings,
+        "hnnc::sim never checks the state after a planner's reset when the flow is integrated by RK4 \
+         (only the end of every sub-step): a violation there is missed, and the engine answers UNKNOWN, not UNSAFE",
     ),
     (
         "update_order_two_clocks.hnn",
@@ -204,4 +233,56 @@ fn known_failing_cases_still_fail() {
         }
     }
     let _ = std::fs::remove_dir_all(&cfg.root);
+}
+
+/// Prints the boundary case of `HNNC_DIFF_SEED`:
+/// `cargo test --release --test differential show_boundary -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn show_boundary() {
+    let seed: u64 = std::env::var("HNNC_DIFF_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let c = differential::boundary::case(seed);
+    println!("{}// forbidden: {:?}", c.text, c.forbidden);
+}
+
+/// Traces one start (`HNNC_DIFF_START`, comma-separated states then parameters) of every
+/// block of the generated spec `HNNC_DIFF_SEED` in the independent simulator and in
+/// `hnnc::sim` (same sub-steps): `cargo test --release --test differential trace -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn trace() {
+    let seed: u64 = std::env::var("HNNC_DIFF_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(SEED * 1_000_003);
+    let start: Vec<f64> =
+        std::env::var("HNNC_DIFF_START").unwrap_or_default().split(',').filter_map(|v| v.trim().parse().ok()).collect();
+    let dir = std::env::temp_dir().join(format!("hnnc-differential-trace-{}", std::process::id()));
+    let known =
+        differential::generate::Known { bernstein: false, cross_clock: std::env::var_os("HNNC_DIFF_KNOWN").is_some() };
+    let (_, plans) = run::prepare(seed, known, &dir).expect("the spec checks");
+    for plan in &plans {
+        let sim = differential::sim::Sim::new(plan).expect("networks");
+        let tr = sim.run(&start, None);
+        println!(
+            "{} on {}: independent (fragile from {:?}, goal {:?})",
+            plan.planner, plan.scenario, tr.fragile, tr.goal
+        );
+        for (k, s) in tr.steps.iter().enumerate() {
+            println!(
+                "  step {k}: before {} after {} start {} mode {:?} inputs {:?}",
+                run::show(&s.before),
+                run::show(&s.after),
+                run::show(&s.start),
+                s.mode,
+                s.inputs
+            );
+        }
+        let nets = hnnc::sim::load_networks(plan).expect("networks");
+        let mut lp = hnnc::sim::Loop::new(plan, &nets).expect("compiles");
+        lp.substeps = differential::sim::SUBSTEPS;
+        let (rec, v) = hnnc::sim::replay(&lp, &start);
+        println!("  hnnc::sim: violation {v:?}");
+        for (j, (t, x)) in rec.times.iter().zip(&rec.states).enumerate() {
+            println!("  t = {t}: {} mode {:?}", run::show(x), rec.modes.get(j));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

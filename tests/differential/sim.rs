@@ -468,6 +468,10 @@ impl<'a> Sim<'a> {
     pub fn starts(&self, n: usize, rng: &mut super::rng::Rng) -> Vec<Vec<f64>> {
         let b = self.sample_box();
         let axes: Vec<usize> = (0..b.len()).filter(|&i| b[i].0 < b[i].1).collect();
+        if axes.is_empty() {
+            // A point: one trajectory.
+            return vec![b.iter().map(|r| r.0).collect()];
+        }
         let mut out = Vec::new();
         if axes.len() <= 6 {
             for mask in 0..(1usize << axes.len()) {
