@@ -143,22 +143,10 @@ enum Fails {
 /// saved case must pass the same checks as a generated spec.
 const KNOWN_FAILING: &[(&str, Fails, &str)] = &[
     (
-        "bernstein_point_hang.hnn",
-        Fails::Hangs,
-        "`method bernstein` never returns on a point cell (every network input of radius 0): \
-         the sample-grid loop of nn::bounds::bernstein::error_bounds does not end",
-    ),
-    (
         "reset_state_unsafe_rk4.hnn",
         Fails::Findings,
         "hnnc::sim never checks the state after a planner's reset when the flow is integrated by RK4 \
          (only the end of every sub-step): a violation there is missed, and the engine answers UNKNOWN, not UNSAFE",
-    ),
-    (
-        "update_order_two_clocks.hnn",
-        Fails::Findings,
-        "same-step updates timed by two clocks are applied in the order of their written times, \
-         not in source order (src/check/scenario.rs sorts by `time.lo`): SAFE where the spec is UNSAFE",
     ),
 ];
 

@@ -54,7 +54,7 @@ impl Config {
             compare: 48,
             time_limit_s: 3.0,
             root: std::env::temp_dir().join(format!("hnnc-differential-{tag}-{}", std::process::id())),
-            known: generate::Known::default(),
+            known: generate::Known { bernstein: true, cross_clock: true },
         }
     }
 }
