@@ -141,14 +141,12 @@ enum Fails {
 /// Saved cases (`tests/differential/cases/*.hnn`, minimised from harness findings) that
 /// still fail, with why; [`saved_cases`] skips them until the engine is fixed. Every other
 /// saved case must pass the same checks as a generated spec.
-const KNOWN_FAILING: &[(&str, Fails, &str)] = &[
-    (
-        "reset_state_unsafe_rk4.hnn",
-        Fails::Findings,
-        "hnnc::sim never checks the state after a planner's reset when the flow is integrated by RK4 \
+const KNOWN_FAILING: &[(&str, Fails, &str)] = &[(
+    "reset_state_unsafe_rk4.hnn",
+    Fails::Findings,
+    "hnnc::sim never checks the state after a planner's reset when the flow is integrated by RK4 \
          (only the end of every sub-step): a violation there is missed, and the engine answers UNKNOWN, not UNSAFE",
-    ),
-];
+)];
 
 fn cases_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/differential/cases")

@@ -638,7 +638,14 @@ fn check_counterexample(spec: &Spec, result: &Value) {
     let m = &spec.model;
     let cx = &result["counterexample"];
     assert!(cx.is_object(), "{file}: UNSAFE without a counterexample: {result}");
+    // UNSAFE only with the validated replay's proof, starting where the trajectory does.
+    let proof = &cx["proof"];
+    assert!(proof.is_object(), "{file}: UNSAFE without a validated proof: {cx}");
     let init = vec_of(&cx["initial"], &format!("{file}: counterexample initial"));
+    for (i, (s, v)) in arr(&proof["start"], "proof start").iter().zip(&init).enumerate() {
+        let s = vec_of(s, "proof start box");
+        assert!(s[0] <= *v && *v <= s[1], "{file}: proof start {i} {s:?} does not hold the initial value {v}");
+    }
     assert!(in_initial(m, &init), "{file}: counterexample initial {init:?} is not in the initial set {:?}", m.initial);
     let set = cx["unsafe"].as_str().unwrap_or("");
     assert!(m.unsafe_sets.iter().any(|(n, _)| *n == set), "{file}: counterexample names unknown unsafe set `{set}`");

@@ -140,7 +140,7 @@ fn check_reach(ctx: &Ctx<'_>, step: usize, x: &[TaylorModel]) -> Result<(), Why>
 
 /// What is reached at the instant `t_k` before the flow of step `k`: the state before
 /// the step's updates, and the state after them (the same set without updates).
-pub(super) struct Instant {
+pub(super) struct Jump {
     pub before: Vec<TaylorModel>,
     pub after: Vec<TaylorModel>,
     /// The step has updates: the state jumps at `t_k`.
@@ -149,7 +149,7 @@ pub(super) struct Instant {
 
 /// The updates due at step `k` applied to `x`, in source order: each update's right sides
 /// read the state the previous one left (one update's assignments are simultaneous).
-pub(super) fn instant(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Instant, Why> {
+pub(super) fn jump(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Jump, Why> {
     let mut after = x.to_vec();
     let mut updated = false;
     for u in ctx.plan.setup.updates.iter().filter(|u| u.step == k) {
@@ -162,12 +162,12 @@ pub(super) fn instant(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Inst
             *slot = v;
         }
     }
-    Ok(Instant { before: x.to_vec(), after, updated })
+    Ok(Jump { before: x.to_vec(), after, updated })
 }
 
 /// Boxes of the states reached at `t_k` that no earlier flowpipe box holds: at step 0 the
 /// initial set, at a step with updates the updated state.
-fn jump_boxes(k: usize, at: &Instant) -> Option<Vec<Interval>> {
+fn jump_boxes(k: usize, at: &Jump) -> Option<Vec<Interval>> {
     let bound = |x: &[TaylorModel]| x.iter().map(TaylorModel::bound).collect::<Vec<_>>();
     let mut out: Option<Vec<Interval>> = None;
     let mut add = |b: Vec<Interval>| {
@@ -190,7 +190,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
     let plan = ctx.plan;
     let with = |x: &[TaylorModel]| x.to_vec();
     check_reach(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
-    let at = instant(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
+    let at = jump(ctx, k, &l.x).map_err(|w| (w, with(&l.x)))?;
     // The states reached at this instant that no earlier segment holds: the initial set
     // (step 0) and the updated state, checked before a goal may end the track (as the
     // simulation checks them).

@@ -6,7 +6,7 @@
 //! candidate a counterexample: every trajectory from the start violates, so the exact one
 //! does, whatever the floating-point simulation that proposed it computed.
 
-use super::cell::{control_inputs, instant, step_modes};
+use super::cell::{control_inputs, jump, step_modes};
 use super::lower::Eval;
 use super::sets::{box_may_meet, may_meet, surely_inside, surely_outside, tau_piece};
 use super::{Ctx, Why};
@@ -50,7 +50,7 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
         if k == horizon {
             break;
         }
-        let at = instant(ctx, k, &x).map_err(|w| w.to_string())?;
+        let at = jump(ctx, k, &x).map_err(|w| w.to_string())?;
         for (s, due) in [(&at.before, k == 0), (&at.after, k == 0 || at.updated)] {
             if let Some(u) = plan.setup.unsafe_sets.iter().find(|u| due && surely_inside(u, s)) {
                 return Ok(proof(u, t, &bounds(s)));

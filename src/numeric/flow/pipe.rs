@@ -234,7 +234,7 @@ pub fn flowpipe_until(
 }
 
 /// The model `mid + rad z_var` whose image contains `iv`.
-fn affine_variable(nv: usize, order: u32, var: usize, iv: Interval) -> Result<TaylorModel, FlowError> {
+pub(super) fn affine_variable(nv: usize, order: u32, var: usize, iv: Interval) -> Result<TaylorModel, FlowError> {
     let mid = iv.mid();
     let rad = sub_up(iv.hi(), mid).max(sub_up(mid, iv.lo()));
     let z = TaylorModel::variable(nv, order, var)?;

@@ -15,10 +15,9 @@
 //! `j (h / n) + (n - j) (h / n) = h`, so the end models hold the state at time `h`.
 
 use super::expr::Expr;
-use super::pipe::{Flowpipe, Input, Segment, flowpipe_until};
+use super::pipe::{Flowpipe, Input, Segment, affine_variable, flowpipe_until};
 use super::settings::{FlowError, FlowSettings};
 use crate::numeric::interval::Interval;
-use crate::numeric::rounding::sub_up;
 use crate::numeric::taylor::{MAX_VARS, TaylorModel, shrink_wrap};
 
 /// How finely a wrapped flowpipe may cut a step and how accurate each chunk must be.
@@ -58,13 +57,7 @@ pub fn flowpipe_wrapped(
     for (j, u) in inputs.iter().enumerate() {
         y.push(match u {
             Input::Model(m) => m.extend_vars(d)?,
-            Input::Interval(iv) => {
-                let mid = iv.mid();
-                let rad = sub_up(iv.hi(), mid).max(sub_up(mid, iv.lo()));
-                TaylorModel::variable(d, init.first().map_or(1, TaylorModel::order), ncell + j)?
-                    .mul_scalar(rad)
-                    .add_interval(Interval::point(mid))
-            }
+            Input::Interval(iv) => affine_variable(d, init.first().map_or(1, TaylorModel::order), ncell + j, *iv)?,
         });
     }
     let ext: Vec<Expr> =
