@@ -1,7 +1,8 @@
 //! Throughput of closed-loop sampling: the left-turn hierarchical planner of the language
-//! reference (24 steps of 0.5 s, behavior and mode networks 4-10-10-1 ReLU/ReLU/tanh).
+//! reference (24 steps of 0.5 s, behavior and mode networks 4-10-10-1 ReLU/ReLU/tanh; a
+//! flow polynomial in time), and TORA (a flow integrated by RK4).
 //!
-//! `cargo bench --bench left_turn`; items/s is trajectories per second over rayon's
+//! `cargo bench --bench sim`; items/s is trajectories per second over rayon's
 //! global pool (all cores).
 
 use hnnc::sim::{Loop, load_networks, sample_block};
@@ -78,4 +79,30 @@ fn hierarchical_fixed_window_no_goal(bencher: divan::Bencher) {
     let mut lp = left_turn();
     lp.goals.clear();
     bencher.counter(divan::counter::ItemsCount::new(N)).bench(|| sample_block(&lp, N, 1, 0));
+}
+
+/// A closed loop whose flow is not polynomial in time (RK4): TORA with the ReLU + tanh
+/// controller on `Goal` (`specs/benchmarks/tora.hnn`, 10 steps of 0.5 s, 4-20-20-20-1).
+fn tora() -> Loop {
+    let spec = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/benchmarks/tora.hnn"));
+    let checked = hnnc::check::check_file(&spec, &hnnc::check::DiskFiles, &hnnc::check::Options::from_env());
+    assert!(!checked.has_errors());
+    let file = hnnc::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
+    let plan = file
+        .plans
+        .iter()
+        .find(|p| p.planner == "C_relutanh" && p.scenario == "Goal")
+        .unwrap_or_else(|| panic!("no block"));
+    let nets = load_networks(plan).unwrap_or_else(|e| panic!("{e}"));
+    Loop::new(plan, &nets).unwrap_or_else(|e| panic!("{e}"))
+}
+
+const N_RK4: u64 = 1 << 16;
+
+#[divan::bench(sample_count = 5, sample_size = 1)]
+fn tora_rk4(bencher: divan::Bencher) {
+    let lp = tora();
+    assert!(lp.poly_degree().is_none(), "TORA's flow is integrated by RK4");
+    eprintln!("tora: {}", lp.integration());
+    bencher.counter(divan::counter::ItemsCount::new(N_RK4)).bench(|| sample_block(&lp, N_RK4, 1, 0));
 }
