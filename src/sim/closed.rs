@@ -4,12 +4,33 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::prog::{BatchNet, CompileError, Compiler, LANES, Lane, NetScratch, Prog, mid, state_free};
-use super::sets::{Set, poly_times};
+use super::sets::{Set, fmax, poly_times};
 use crate::check::model::{Assignment, BehaviorSource, BinOp, Control, Expr, Reset, Selection, Trigger, switch_pick};
 use crate::plan::ReachPlan;
 
-/// Default RK4 sub-steps per control period for flows that are not polynomial in time.
+/// RK4 sub-steps per control period at the coarsest step size, for flows that are not
+/// polynomial in time (the step-size control halves sub-steps per trajectory when needed).
 pub const DEFAULT_SUBSTEPS: usize = 20;
+
+/// The finest RK4 sub-step is the period over [`DEFAULT_SUBSTEPS`] (or `Loop::substeps`)
+/// times the largest power of two that keeps it at most this many per period.
+pub const MAX_SUBSTEPS: usize = 1 << 16;
+
+/// An RK4 sub-step is accepted when its embedded error estimate is at most this times the
+/// largest magnitude of the lane's state components (before or after the sub-step).
+pub const RK_TOL: f64 = 1e-6;
+
+/// At the finest step size, a sub-step whose error estimate exceeds this (relative, as
+/// [`RK_TOL`]) stops the trajectory as diverged: the simulation cannot follow it.
+pub const RK_GIVE_UP: f64 = 1e-3;
+
+/// A state component beyond this magnitude (about 1.34e300), or not a number, stops the
+/// trajectory as diverged.
+pub const DIVERGED_BOUND: f64 = f64::MAX / BOUND_SCALE;
+
+/// `x * BOUND_SCALE` overflows exactly when `|x| > DIVERGED_BOUND` (a power of two: the
+/// product is exact otherwise).
+const BOUND_SCALE: f64 = (1u64 << 27) as f64;
 
 /// How the flow is integrated over one control period.
 #[derive(Debug, Clone)]
@@ -18,7 +39,8 @@ enum Flow {
     /// over the period: `x(t)` is a polynomial of degree `degree` in `t`, computed exactly
     /// (up to rounding) from its Taylor coefficients.
     Poly { degree: usize, a: Vec<(usize, usize, f64)>, b: Prog, b_states: Vec<usize> },
-    /// Classical RK4 with a fixed number of sub-steps; `prog.results[i]` is `der x_i`.
+    /// Classical RK4 with a step size per lane from an embedded error estimate (see
+    /// [`Loop::rk4_period`]); `prog.results[i]` is `der x_i`.
     Rk4 { prog: Prog },
 }
 
@@ -74,6 +96,47 @@ pub const RUNNING: u8 = 1;
 /// Reached a goal at a control step.
 pub const DONE: u8 = 2;
 pub const VIOLATED: u8 = 3;
+/// Stopped because the simulation could not follow it: a state component became non-finite
+/// or larger than [`DIVERGED_BOUND`], or an RK4 sub-step of the finest size had an error
+/// estimate above [`RK_GIVE_UP`]. Never a violation.
+pub const DIVERGED: u8 = 4;
+
+/// Accepted RK4 sub-steps of one lane or a whole block (periods integrated by RK4 only).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Steps {
+    /// Periods integrated (a period cut short by a violation or divergence counts).
+    pub periods: u64,
+    /// Sub-steps over all those periods.
+    pub substeps: u64,
+    /// Fewest and most sub-steps of one period (0 when `periods` is 0).
+    pub fewest: u64,
+    pub most: u64,
+}
+
+impl Steps {
+    fn add(&mut self, m: u64) {
+        self.fewest = if self.periods == 0 { m } else { self.fewest.min(m) };
+        self.most = self.most.max(m);
+        self.periods += 1;
+        self.substeps += m;
+    }
+
+    /// Both together (order-independent).
+    pub fn merge(self, o: Steps) -> Steps {
+        if self.periods == 0 {
+            return o;
+        }
+        if o.periods == 0 {
+            return self;
+        }
+        Steps {
+            periods: self.periods + o.periods,
+            substeps: self.substeps + o.substeps,
+            fewest: self.fewest.min(o.fewest),
+            most: self.most.max(o.most),
+        }
+    }
+}
 
 /// A trajectory recorded at the control steps (state after the step's updates), its last
 /// state, and the violation point if any.
@@ -100,7 +163,8 @@ pub struct Loop {
     pub horizon_steps: usize,
     /// Initial box then parameter ranges: the sampled box.
     pub sample_box: Vec<(f64, f64)>,
-    /// RK4 sub-steps per period (used only when the flow is not polynomial in time).
+    /// RK4 sub-steps per period at the coarsest step size (used only when the flow is not
+    /// polynomial in time); the step-size control refines them up to [`Loop::most_substeps`].
     pub substeps: usize,
     regs: usize,
     nets: Vec<BatchNet>,
@@ -108,6 +172,8 @@ pub struct Loop {
     updates: Vec<Update>,
     flow: Flow,
     input_bounds: Vec<(f64, f64)>,
+    /// Some control law assigns a (discrete) state.
+    resets: bool,
 }
 
 /// Per-thread working memory of a batch (allocated once, reused for every batch).
@@ -117,7 +183,7 @@ pub struct Batch {
     sub: Vec<Lane>,
     scratch: NetScratch,
     taylor: Vec<Lane>,
-    rk: Vec<Lane>,
+    rk: Rk,
     pt: Vec<f64>,
     poly: Vec<Vec<f64>>,
     idx: Vec<usize>,
@@ -126,7 +192,12 @@ pub struct Batch {
     /// Bit m set: mode m was selected at least once (modes beyond 64 are not tracked).
     pub used: [u64; LANES],
     pub violation: Vec<Option<Violation>>,
-    /// Smallest margin to an unsafe set seen (only with `robustness`).
+    /// When a lane stopped as [`DIVERGED`], the time it did.
+    pub diverged: [Option<f64>; LANES],
+    /// RK4 sub-steps each lane took.
+    pub steps: [Steps; LANES],
+    /// Smallest margin to an unsafe set seen (only with `robustness`); infinite for a
+    /// diverged lane, which must not attract the local search.
     pub rob: Lane,
     mask: [bool; LANES],
     xlo: Vec<Lane>,
@@ -298,6 +369,10 @@ impl Loop {
         }
         updates.sort_by_key(|u| u.step);
 
+        let resets = match &ctrl {
+            Ctrl::Single { law } => law.1.iter().any(|d| *d < ns),
+            Ctrl::Hier { modes, .. } => modes.iter().any(|m| m.1.iter().any(|d| *d < ns)),
+        };
         let flow = compile_flow(&mut c, &sys.flow, ns)?;
         let input_bounds = sys
             .inputs
@@ -347,6 +422,7 @@ impl Loop {
             updates,
             flow,
             input_bounds,
+            resets,
         })
     }
 
@@ -366,13 +442,40 @@ impl Loop {
                     "exact: the flow is polynomial in time over a period (degree {degree}); unsafe sets checked at every time"
                 )
             }
-            Flow::Rk4 { .. } => format!(
-                "RK4, {} sub-steps per period of {} s; unsafe sets checked at every sub-step (resolution {} s)",
-                self.substeps,
-                self.period,
-                self.period / self.substeps as f64
-            ),
+            Flow::Rk4 { .. } => {
+                let (m, most) = (self.substeps.max(1), self.most_substeps());
+                format!(
+                    "RK4 with a step size per trajectory: {m} to {most} sub-steps per period of {} s (halved where \
+                     the embedded error estimate exceeds {RK_TOL:e} of the state's largest component, doubled back \
+                     where it is 32 times smaller); unsafe sets checked at every sub-step",
+                    self.period
+                )
+            }
         }
+    }
+
+    /// [`Loop::integration`] followed by the RK4 sub-steps that sampling took.
+    pub fn integration_used(&self, steps: &Steps) -> String {
+        let what = self.integration();
+        if self.poly_degree().is_some() || steps.periods == 0 {
+            return what;
+        }
+        format!(
+            "{what}; taken: {} to {} sub-steps per period, mean {:.1}",
+            steps.fewest,
+            steps.most,
+            steps.substeps as f64 / steps.periods as f64
+        )
+    }
+
+    /// RK4 sub-steps of one period at the finest step size: [`Loop::substeps`] doubled while
+    /// at most [`MAX_SUBSTEPS`] (or [`Loop::substeps`] itself when it is larger).
+    pub fn most_substeps(&self) -> usize {
+        let mut m = self.substeps.max(1);
+        while m.saturating_mul(2) <= MAX_SUBSTEPS {
+            m *= 2;
+        }
+        m
     }
 
     /// Floating-point operations of one trajectory through the whole horizon when it takes
@@ -401,7 +504,9 @@ impl Loop {
         let ns = self.states;
         total += k * match &self.flow {
             Flow::Poly { degree, a, b, .. } => net_cost(b) + 2 * a.len() * degree + 2 * ns * degree + ns,
-            Flow::Rk4 { prog } => self.substeps * (4 * net_cost(prog) + 12 * ns),
+            // At the coarsest step size: four evaluations per sub-step (the first stage is the
+            // last evaluation of the sub-step before) and one at the period's start.
+            Flow::Rk4 { prog } => (4 * self.substeps + 1) * net_cost(prog) + self.substeps * 20 * ns,
         };
         (total, select)
     }
@@ -413,7 +518,7 @@ impl Loop {
             sub: vec![[0.0; LANES]; self.regs],
             scratch: NetScratch::default(),
             taylor: vec![[0.0; LANES]; (deg + 1) * self.states],
-            rk: vec![[0.0; LANES]; 2 * self.states],
+            rk: Rk::new(self.states),
             pt: vec![0.0; self.states],
             poly: vec![vec![0.0; self.states]; deg + 1],
             idx: Vec::with_capacity(LANES),
@@ -421,6 +526,8 @@ impl Loop {
             mode: [0; LANES],
             used: [0; LANES],
             violation: vec![None; LANES],
+            diverged: [None; LANES],
+            steps: [Steps::default(); LANES],
             rob: [f64::INFINITY; LANES],
             mask: [false; LANES],
             xlo: vec![[0.0; LANES]; self.states],
@@ -434,11 +541,36 @@ impl Loop {
         }
     }
 
-    /// Unsafe check of every running lane at one time point.
-    fn point_check(&self, b: &mut Batch, t: f64, robustness: bool) {
+    /// Stops every running lane whose state has a component that is not finite or beyond
+    /// [`DIVERGED_BOUND`], as diverged at time `t`.
+    fn diverge_check(&self, b: &mut Batch, t: f64) {
+        // First for every lane at once: `(x * 2^27) * 0` is 0 when |x| <= DIVERGED_BOUND =
+        // f64::MAX / 2^27, NaN otherwise (the product overflows) or when x is not finite.
+        let mut probe = [0.0; RK_CHUNK];
+        for x in &b.regs[..self.states] {
+            for c in (0..LANES).step_by(RK_CHUNK) {
+                for l in 0..RK_CHUNK {
+                    probe[l] += (x[c + l] * BOUND_SCALE) * 0.0;
+                }
+            }
+        }
+        if probe.iter().all(|p| *p == 0.0) {
+            return;
+        }
+        for l in 0..LANES {
+            if b.status[l] == RUNNING && b.regs[..self.states].iter().any(|x| !(x[l].abs() <= DIVERGED_BOUND)) {
+                diverge(b, l, t);
+            }
+        }
+    }
+
+    /// Unsafe check of every running lane `l` with `check[l]`, at time `at[l]` (its state is
+    /// finite); true when some lane violated.
+    fn point_check(&self, b: &mut Batch, at: &[f64; LANES], check: &[bool; LANES], robustness: bool) -> bool {
+        let mut hit = false;
         if robustness {
             for l in 0..LANES {
-                if b.status[l] == RUNNING {
+                if check[l] && b.status[l] == RUNNING {
                     self.lane_state(&b.regs, l, &mut b.pt);
                     let m = self.unsafe_sets.iter().map(|s| s.margin(&b.pt)).fold(f64::INFINITY, f64::min);
                     b.rob[l] = b.rob[l].min(m);
@@ -448,13 +580,15 @@ impl Loop {
         for (k, set) in self.unsafe_sets.iter().enumerate() {
             set.outer_lanes(&b.regs, &mut b.mask);
             for l in 0..LANES {
-                if b.mask[l] && b.status[l] == RUNNING {
+                if b.mask[l] && check[l] && b.status[l] == RUNNING {
                     self.lane_state(&b.regs, l, &mut b.pt);
                     b.status[l] = VIOLATED;
-                    b.violation[l] = Some(Violation { kind: Kind::Unsafe(k), at: t, state: b.pt.clone() });
+                    b.violation[l] = Some(Violation { kind: Kind::Unsafe(k), at: at[l], state: b.pt.clone() });
+                    hit = true;
                 }
             }
         }
+        hit
     }
 
     /// Simulates `n <= LANES` trajectories from `starts` (`n` points of the sample box, one
@@ -480,6 +614,8 @@ impl Loop {
             b.mode[l] = 0;
             b.used[l] = 0;
             b.violation[l] = None;
+            b.diverged[l] = None;
+            b.steps[l] = Steps::default();
             b.rob[l] = f64::INFINITY;
         }
         if let Some(r) = records.as_deref_mut() {
@@ -488,7 +624,8 @@ impl Loop {
         let h = self.period;
         // A reach obligation past the horizon extends the simulation to its step.
         let kmax = self.reach.iter().map(|r| r.0).fold(self.horizon_steps, usize::max);
-        self.point_check(b, 0.0, robustness);
+        self.diverge_check(b, 0.0);
+        self.point_check(b, &[0.0; LANES], &[true; LANES], robustness);
         let mut next_update = 0;
         for k in 0..=kmax {
             let t = k as f64 * h;
@@ -524,7 +661,8 @@ impl Loop {
                 }
             }
             if updated {
-                self.point_check(b, t, robustness);
+                self.diverge_check(b, t);
+                self.point_check(b, &[t; LANES], &[true; LANES], robustness);
             }
             for g in &self.goals {
                 g.inner_lanes(&b.regs, &mut b.mask);
@@ -543,6 +681,10 @@ impl Loop {
                 break;
             }
             self.control(b, k, updated);
+            if self.resets {
+                // A planner's reset may have set a discrete state.
+                self.diverge_check(b, t);
+            }
             if let Some(recs) = records.as_deref_mut() {
                 let hier = matches!(self.ctrl, Ctrl::Hier { .. });
                 for (l, r) in recs.iter_mut().enumerate().take(LANES) {
@@ -709,41 +851,223 @@ impl Loop {
                     }
                     b.regs[i] = acc;
                 }
+                self.diverge_check(b, t + h);
             }
-            Flow::Rk4 { prog } => {
-                let m = self.substeps.max(1);
-                let dt = h / m as f64;
-                for s in 0..m {
-                    for i in 0..ns {
-                        b.rk[i] = b.regs[i];
-                        b.rk[ns + i] = [0.0; LANES];
-                    }
-                    for (stage, (wk, ck)) in [(1.0, 0.5), (2.0, 0.5), (2.0, 1.0), (1.0, 0.0)].into_iter().enumerate() {
-                        prog.run(&mut b.regs, &self.nets, &mut b.scratch);
-                        for (i, r) in prog.results.iter().enumerate().take(ns) {
-                            let kv = b.regs[*r];
-                            let acc = &mut b.rk[ns + i];
-                            for l in 0..LANES {
-                                acc[l] += wk * kv[l];
-                            }
-                            if stage < 3 {
-                                let x0 = b.rk[i];
-                                let x = &mut b.regs[i];
-                                for l in 0..LANES {
-                                    x[l] = x0[l] + ck * dt * kv[l];
-                                }
-                            }
-                        }
-                    }
-                    for i in 0..ns {
-                        let (x0, acc) = (b.rk[i], b.rk[ns + i]);
-                        let x = &mut b.regs[i];
-                        for l in 0..LANES {
-                            x[l] = x0[l] + dt / 6.0 * acc[l];
-                        }
-                    }
-                    self.point_check(b, t + (s + 1) as f64 * dt, robustness);
+            Flow::Rk4 { prog } => self.rk4_period(b, prog, t, robustness),
+        }
+    }
+
+    /// One period of RK4 from time `t` with a step size per lane: every running lane
+    /// starts the period with sub-steps of `h / substeps` (level 0); a sub-step whose
+    /// embedded error estimate exceeds [`RK_TOL`] (relative to the state's largest
+    /// component), or whose end state is not finite, is rejected and taken again at half
+    /// the size (one level finer, at most [`Loop::most_substeps`] per period); an accepted
+    /// sub-step whose estimate is below `RK_TOL / 32` lets the next one be twice as long
+    /// (one level coarser) when the time is a multiple of it. At the finest level, a
+    /// sub-step in error beyond [`RK_GIVE_UP`] stops the lane as diverged. All the lanes run
+    /// the same instructions, but a lane's sub-steps, and so its bits, depend on its own
+    /// values only: a lane that is done with the period, or rejected a sub-step, keeps its
+    /// state. While no lane has rejected a sub-step (the common case), the lanes share one
+    /// step count and the bookkeeping is done once for all.
+    fn rk4_period(&self, b: &mut Batch, prog: &Prog, t: f64, robustness: bool) {
+        let ns = self.states;
+        let m0 = self.substeps.max(1);
+        let most = self.most_substeps();
+        let finest = (most.trailing_zeros() - m0.trailing_zeros()) as usize;
+        // Per level: the sub-step, its length in ticks (finest sub-steps), and the factor
+        // that turns the state's scale into the bound on |k4 - k5|.
+        let mut dts = [0.0; usize::BITS as usize];
+        let mut units = [0u64; usize::BITS as usize];
+        let mut facs = [0.0; usize::BITS as usize];
+        for j in 0..=finest {
+            dts[j] = self.period / (m0 << j) as f64;
+            units[j] = 1 << (finest - j);
+            facs[j] = 6.0 * if j == finest { RK_GIVE_UP } else { RK_TOL } / dts[j];
+        }
+        let (most, tick) = (most as u64, self.period / most as f64);
+        let started: [bool; LANES] = std::array::from_fn(|l| b.status[l] == RUNNING);
+        // Shared by all the lanes while `uniform`.
+        let mut uniform = true;
+        let (mut ticks_all, mut taken_all) = (0u64, 0u64);
+        let mut level = [0usize; LANES];
+        let mut ticks = [0u64; LANES];
+        let mut taken = [0u64; LANES];
+        let mut dt = [dts[0]; LANES];
+        // `dt / 6`, divided once per change of level.
+        let mut dt6 = [dts[0] / 6.0; LANES];
+        let mut fac = [facs[0]; LANES];
+        let mut at = [t; LANES];
+        let mut adv = [false; LANES];
+        let (mut good, mut small) = ([false; LANES], [false; LANES]);
+        // Taken out of the batch for the period (no allocation), so that both can be borrowed.
+        let mut rk = std::mem::take(&mut b.rk);
+        prog.run(&mut b.regs, &self.nets, &mut b.scratch);
+        for (i, r) in prog.results.iter().enumerate().take(ns) {
+            rk.k1[i] = b.regs[*r];
+        }
+        // Result registers are temporaries of their own, above the states
+        // (`Compiler::program`): `temps[res[i] - ns]` once the states are split off.
+        let res = &prog.results[..ns];
+        let mut running = started.contains(&true);
+        while running {
+            for i in 0..ns {
+                let (x, xs, k) = (&mut b.regs[i], &mut rk.x0[i], &rk.k1[i]);
+                for l in 0..LANES {
+                    xs[l] = x[l];
+                    x[l] = xs[l] + 0.5 * dt[l] * k[l];
                 }
+            }
+            for stage in 0..3 {
+                prog.run(&mut b.regs, &self.nets, &mut b.scratch);
+                let (x, temps) = b.regs.split_at_mut(ns);
+                for i in 0..ns {
+                    let (k, a, xs, x) = (&temps[res[i] - ns], &mut rk.acc[i], &rk.x0[i], &mut x[i]);
+                    match stage {
+                        0 => {
+                            let k1 = &rk.k1[i];
+                            for l in 0..LANES {
+                                a[l] = k1[l] + 2.0 * k[l];
+                                x[l] = xs[l] + 0.5 * dt[l] * k[l];
+                            }
+                        }
+                        1 => {
+                            for l in 0..LANES {
+                                a[l] += 2.0 * k[l];
+                                x[l] = xs[l] + dt[l] * k[l];
+                            }
+                        }
+                        _ => {
+                            rk.k4[i] = *k;
+                            for l in 0..LANES {
+                                a[l] += k[l];
+                                x[l] = xs[l] + dt6[l] * a[l];
+                            }
+                        }
+                    }
+                }
+            }
+            // f at the end: the error estimate dt/6 |k4 - k5|, and the next first stage.
+            prog.run(&mut b.regs, &self.nets, &mut b.scratch);
+            // Per lane, `good`: the largest |k4 - k5| is at most `fac` (of the lane's level)
+            // times the scale, the largest magnitude of the state before or after, at least
+            // the smallest normal number (the rounding of subnormal states must not ask for
+            // sub-steps), and every end state and difference is finite; `small`: the
+            // largest |k4 - k5| is 32 times below that bound. Lanes in chunks whose sums stay
+            // in registers; comparisons are false for NaN.
+            let (x, temps) = b.regs.split_at_mut(ns);
+            for c in (0..LANES).step_by(RK_CHUNK) {
+                let mut scale = [f64::MIN_POSITIVE; RK_CHUNK];
+                let mut err = [0.0; RK_CHUNK];
+                let mut probe = [0.0; RK_CHUNK];
+                for i in 0..ns {
+                    let (x, xs) = (&x[i][c..c + RK_CHUNK], &rk.x0[i][c..c + RK_CHUNK]);
+                    let (k4, k5) = (&rk.k4[i][c..c + RK_CHUNK], &temps[res[i] - ns][c..c + RK_CHUNK]);
+                    for l in 0..RK_CHUNK {
+                        scale[l] = fmax(scale[l], fmax(xs[l].abs(), x[l].abs()));
+                        let d = (k4[l] - k5[l]).abs();
+                        err[l] = fmax(err[l], d);
+                        probe[l] += (x[l] + d) * 0.0;
+                    }
+                }
+                for l in 0..RK_CHUNK {
+                    let lim = scale[l] * fac[c + l];
+                    good[c + l] = (probe[l] == 0.0) & (scale[l] <= DIVERGED_BOUND) & (err[l] <= lim);
+                    small[c + l] = err[l] <= lim * (1.0 / 32.0);
+                }
+            }
+            let run: [bool; LANES] = std::array::from_fn(|l| b.status[l] == RUNNING);
+            if uniform {
+                let mut bad = false;
+                for l in 0..LANES {
+                    bad |= run[l] & !good[l];
+                }
+                if !bad {
+                    ticks_all += units[0];
+                    taken_all += 1;
+                    at = [t + ticks_all as f64 * tick; LANES];
+                    for i in 0..ns {
+                        rk.k1[i] = temps[res[i] - ns];
+                    }
+                    if self.point_check(b, &at, &run, robustness) {
+                        for l in 0..LANES {
+                            if run[l] && b.status[l] != RUNNING {
+                                taken[l] = taken_all;
+                            }
+                        }
+                    }
+                    running = ticks_all < most && b.status.contains(&RUNNING);
+                    continue;
+                }
+                // From here on, every lane keeps its own count.
+                uniform = false;
+                for l in 0..LANES {
+                    if run[l] {
+                        ticks[l] = ticks_all;
+                        taken[l] = taken_all;
+                    }
+                }
+            }
+            // Some running lane did not advance: it keeps its state and first stage.
+            let mut keep = false;
+            running = false;
+            for l in 0..LANES {
+                adv[l] = false;
+                if !run[l] {
+                    continue;
+                }
+                if ticks[l] == most {
+                    keep = true;
+                    continue;
+                }
+                let j = level[l];
+                if good[l] {
+                    adv[l] = true;
+                    ticks[l] += units[j];
+                    taken[l] += 1;
+                    at[l] = t + ticks[l] as f64 * tick;
+                    if j > 0 && small[l] && ticks[l].is_multiple_of(2 * units[j]) {
+                        level[l] = j - 1;
+                    }
+                } else {
+                    keep = true;
+                    if j < finest {
+                        level[l] = j + 1;
+                    } else {
+                        taken[l] += 1;
+                        // As `diverge` (field by field: the registers are borrowed).
+                        b.status[l] = DIVERGED;
+                        b.diverged[l] = Some(t + (ticks[l] + units[j]) as f64 * tick);
+                        b.rob[l] = f64::INFINITY;
+                        continue;
+                    }
+                }
+                dt[l] = dts[level[l]];
+                dt6[l] = dt[l] / 6.0;
+                fac[l] = facs[level[l]];
+                running |= ticks[l] < most;
+            }
+            for i in 0..ns {
+                let (k5, k1) = (&temps[res[i] - ns], &mut rk.k1[i]);
+                if keep {
+                    let (xs, x) = (&rk.x0[i], &mut x[i]);
+                    for l in 0..LANES {
+                        x[l] = if adv[l] { x[l] } else { xs[l] };
+                        k1[l] = if adv[l] { k5[l] } else { k1[l] };
+                    }
+                } else {
+                    *k1 = *k5;
+                }
+            }
+            self.point_check(b, &at, &adv, robustness);
+            running &= b.status.contains(&RUNNING);
+        }
+        b.rk = rk;
+        for l in 0..LANES {
+            if started[l] {
+                if uniform && b.status[l] == RUNNING {
+                    taken[l] = taken_all;
+                }
+                b.steps[l].add(taken[l]);
             }
         }
     }
@@ -810,6 +1134,10 @@ impl Loop {
                         }
                         b.pt[i] = acc;
                     }
+                    if !b.pt.iter().all(|v| v.abs() <= DIVERGED_BOUND) {
+                        diverge(b, l, t + tau);
+                        break;
+                    }
                     if set.outer_contains(&b.pt) {
                         b.status[l] = VIOLATED;
                         b.violation[l] = Some(Violation { kind: Kind::Unsafe(si), at: t + tau, state: b.pt.clone() });
@@ -819,6 +1147,35 @@ impl Loop {
             }
         }
     }
+}
+
+/// Lanes whose error sums the RK4 step-size control keeps in registers together.
+const RK_CHUNK: usize = 8;
+
+/// RK4 work space of a batch, a register per state each.
+#[derive(Debug, Clone, Default)]
+struct Rk {
+    /// The sub-step's start.
+    x0: Vec<Lane>,
+    /// The sum of the stages, `k1 + 2 k2 + 2 k3 + k4`.
+    acc: Vec<Lane>,
+    /// The first stage (`f` at the sub-step's start).
+    k1: Vec<Lane>,
+    k4: Vec<Lane>,
+}
+
+impl Rk {
+    fn new(ns: usize) -> Rk {
+        let v = vec![[0.0; LANES]; ns];
+        Rk { x0: v.clone(), acc: v.clone(), k1: v.clone(), k4: v }
+    }
+}
+
+/// Stops lane `l` as diverged at time `t`.
+fn diverge(b: &mut Batch, l: usize, t: f64) {
+    b.status[l] = DIVERGED;
+    b.diverged[l] = Some(t);
+    b.rob[l] = f64::INFINITY;
 }
 
 /// One control law: the inputs' expressions, then the resets', each result written to its

@@ -3,7 +3,7 @@
 //! caller's validation of each candidate (the engine's validated replay: a simulated
 //! trajectory is only a candidate).
 
-use super::closed::{Loop, VIOLATED};
+use super::closed::{DIVERGED, Loop, VIOLATED};
 use super::prog::{CompileError, LANES};
 use super::run::{replay, violated_set};
 use super::sample::Sampler;
@@ -154,6 +154,11 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Opti
             if b.status[l] == VIOLATED && consider(p, &mut search) {
                 return search;
             }
+            // A diverged trajectory is neither a candidate nor a start (its margin means
+            // nothing).
+            if b.status[l] == DIVERGED {
+                continue;
+            }
             let m = b.rob[l];
             if best.len() < budget.starts.max(1) || best.last().is_some_and(|w| m < w.0) {
                 best.push((m, first + l as u64, p.to_vec()));
@@ -193,6 +198,9 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Opti
                 for (l, y) in chunk.iter().enumerate() {
                     if b.status[l] == VIOLATED && consider(y, &mut search) {
                         return search;
+                    }
+                    if b.status[l] == DIVERGED {
+                        continue;
                     }
                     let m = b.rob[l];
                     if m < improved.as_ref().map_or(mx, |i| i.0) {

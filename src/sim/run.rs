@@ -1,7 +1,7 @@
 //! Sampling a whole verify block in parallel, the `simulate` command, and the
 //! trajectory file.
 
-use super::closed::{DONE, Kind, Loop, Record, VIOLATED, Violation};
+use super::closed::{DIVERGED, DONE, Kind, Loop, Record, Steps, VIOLATED, Violation};
 use super::prog::LANES;
 use super::sample::Sampler;
 use crate::plan::ReachPlan;
@@ -29,6 +29,8 @@ pub struct Sampled {
     pub start: Vec<f64>,
     pub record: Record,
     pub violation: Option<Violation>,
+    /// When the trajectory stopped as diverged, the time it did.
+    pub diverged: Option<f64>,
 }
 
 /// What sampling one block found.
@@ -37,6 +39,10 @@ pub struct BlockStats {
     pub samples: u64,
     pub violations: u64,
     pub goals: u64,
+    /// Trajectories stopped as diverged (never violations).
+    pub diverged: u64,
+    /// RK4 sub-steps taken (nothing for a flow polynomial in time).
+    pub steps: Steps,
     /// The violating sample of smallest index.
     pub first: Option<Found>,
     /// Per mode: trajectories that used it at least once.
@@ -47,13 +53,24 @@ pub struct BlockStats {
 
 impl BlockStats {
     fn empty(modes: usize) -> BlockStats {
-        BlockStats { samples: 0, violations: 0, goals: 0, first: None, modes: vec![0; modes], kept: Vec::new() }
+        BlockStats {
+            samples: 0,
+            violations: 0,
+            goals: 0,
+            diverged: 0,
+            steps: Steps::default(),
+            first: None,
+            modes: vec![0; modes],
+            kept: Vec::new(),
+        }
     }
 
     fn merge(mut self, o: BlockStats) -> BlockStats {
         self.samples += o.samples;
         self.violations += o.violations;
         self.goals += o.goals;
+        self.diverged += o.diverged;
+        self.steps = self.steps.merge(o.steps);
         self.first = match (self.first, o.first) {
             (Some(a), Some(b)) => Some(if a.index <= b.index { a } else { b }),
             (a, b) => a.or(b),
@@ -102,8 +119,10 @@ pub fn sample_block(lp: &Loop, samples: u64, seed: u64, keep: usize) -> BlockSta
                             }
                         }
                         DONE => acc.goals += 1,
+                        DIVERGED => acc.diverged += 1,
                         _ => {}
                     }
+                    acc.steps = acc.steps.merge(b.steps[l]);
                     for (m, c) in acc.modes.iter_mut().enumerate().take(64) {
                         *c += (b.used[l] >> m) & 1;
                     }
@@ -117,6 +136,7 @@ pub fn sample_block(lp: &Loop, samples: u64, seed: u64, keep: usize) -> BlockSta
                                 start: starts[l * dim..(l + 1) * dim].to_vec(),
                                 record,
                                 violation: b.violation[l].clone(),
+                                diverged: b.diverged[l],
                             });
                         }
                     }
@@ -164,6 +184,7 @@ struct TrajBlock {
     samples: u64,
     seed: u64,
     violations: u64,
+    diverged: u64,
     trajectories: Vec<TrajOut>,
 }
 
@@ -176,6 +197,12 @@ struct TrajOut {
     times: Vec<f64>,
     states: Vec<Vec<f64>>,
     violation: Option<ViolOut>,
+    diverged: Option<DivOut>,
+}
+
+#[derive(Debug, Serialize)]
+struct DivOut {
+    at: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -261,13 +288,13 @@ pub fn simulate_command(spec: &Path, samples: u64, seed: u64, only: Option<&str>
         any |= stats.violations > 0;
         let sampler = Sampler::new(lp.sample_box.clone(), seed);
         println!("{name}");
-        println!("  integration: {}", lp.integration());
+        println!("  integration: {}", lp.integration_used(&stats.steps));
         println!(
             "  samples: {} (corners {}, then the centre, then uniform with seed {seed})",
             stats.samples,
             sampler.corners.min(stats.samples)
         );
-        println!("  violations: {}; goals reached: {}", stats.violations, stats.goals);
+        println!("  violations: {}; goals reached: {}; diverged: {}", stats.violations, stats.goals, stats.diverged);
         if let Some(f) = &stats.first {
             let (kind, set) = violated_set(&lp, f.violation.kind);
             let (initial, params) = f.start.split_at(lp.states);
@@ -319,10 +346,11 @@ fn trajectory_block(lp: &Loop, plan: &ReachPlan, stats: &BlockStats, samples: u6
         states: lp.state_names.clone(),
         params: plan.system.params.iter().map(|p| p.name.clone()).collect(),
         modes: lp.mode_names.clone(),
-        integration: lp.integration(),
+        integration: lp.integration_used(&stats.steps),
         samples,
         seed,
         violations: stats.violations,
+        diverged: stats.diverged,
         trajectories: stats
             .kept
             .iter()
@@ -336,6 +364,7 @@ fn trajectory_block(lp: &Loop, plan: &ReachPlan, stats: &BlockStats, samples: u6
                     times: s.record.times.clone(),
                     states: s.record.states.clone(),
                     violation: s.violation.as_ref().map(|v| viol_out(lp, v)),
+                    diverged: s.diverged.map(|at| DivOut { at }),
                 }
             })
             .collect(),

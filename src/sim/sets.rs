@@ -141,7 +141,7 @@ fn fmin(a: f64, b: f64) -> f64 {
 
 /// `max` without NaN handling (one instruction; equal to `f64::max` on numbers).
 #[inline(always)]
-fn fmax(a: f64, b: f64) -> f64 {
+pub(super) fn fmax(a: f64, b: f64) -> f64 {
     if a > b { a } else { b }
 }
 

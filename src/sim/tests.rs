@@ -407,3 +407,162 @@ verify P on Good {{}}
     std::fs::write(&broken, "system { oops").unwrap();
     assert_eq!(simulate_command(&broken, 10, 1, None, None), ExitCode::from(2));
 }
+
+/// `x' = -1000 x + u` (u = 0) with a period of 0.1 s: RK4 at the first try's 20 sub-steps
+/// (h L = 5) is unstable and would leave [0, 1] at once.
+const STIFF: &str = "
+system S { state x; input u; der x = -1000 * x + u }
+network k = \"k.json\"
+planner P for S { every 0.1 s; u = k(x) }
+scenario Sc for S { initial { x in [0.9, 1] } unsafe high { x >= 2 } horizon 1 s }
+verify P on Sc {}
+";
+
+#[test]
+fn a_stiff_plant_is_followed_not_blown_up() {
+    let (_, ps) = plans("stiff", STIFF, &[("k.json", constant_net(1, 0.0))]);
+    let lp = compile(&ps[0]);
+    assert_eq!(lp.poly_degree(), None);
+    let stats = sample_block(&lp, 10_000, 3, 200);
+    assert_eq!((stats.samples, stats.violations, stats.diverged), (10_000, 0, 0), "{:?}", stats.first);
+    // The step-size control took more sub-steps than the first try (h L <= 0.1 needs 1000).
+    assert_eq!(stats.steps.periods, 10 * 10_000);
+    assert!(stats.steps.most >= 1000 && stats.steps.most <= MAX_SUBSTEPS as u64, "{:?}", stats.steps);
+    assert!(lp.integration_used(&stats.steps).contains("taken: "), "{}", lp.integration_used(&stats.steps));
+    assert_eq!(stats.kept.len(), 200);
+    for s in &stats.kept {
+        let x0 = s.start[0];
+        assert_eq!(s.record.times.len(), 11);
+        let xs: Vec<f64> = s.record.states.iter().map(|x| x[0]).collect();
+        assert!(xs.iter().all(|x| (0.0..=1.0).contains(x)), "x0 {x0}: {xs:?}");
+        // (Below the smallest normal number the tolerance is absolute: no order there.)
+        assert!(xs.windows(2).all(|w| w[1] <= w[0] || w[0] < f64::MIN_POSITIVE), "x0 {x0} does not decay: {xs:?}");
+        // Faithful: x0 e^{-1000 t} to 1e-3 while it is a normal number.
+        for (t, x) in s.record.times.iter().zip(&xs).take(6) {
+            let exact = x0 * (-1000.0 * t).exp();
+            assert!((x - exact).abs() <= 1e-3 * exact, "x0 {x0} at {t}: {x} vs {exact}");
+        }
+        assert!(xs[10] < 1e-200, "{xs:?}");
+    }
+    let nets = load_networks(&ps[0]).unwrap();
+    let budget = Budget { samples: 512, starts: 4, local_steps: 20, seed: 1, deadline: None };
+    assert_eq!(falsify(&ps[0], &nets, &[[0.9, 1.0]], budget), None);
+}
+
+/// `x' = x^2` from x0 blows up at t = 1 / x0; the clock `t` meets `late` only after that.
+const EXPLODING: &str = "
+system E { state x; state t; input u; der x = x^2; der t = 1 }
+network k = \"k.json\"
+planner P for E { every 1 s; u = k(x, t) }
+scenario One for E { initial { x = 1; t = 0 } unsafe late { t >= 2.5 } horizon 3 s }
+scenario Range for E { initial { x in [0.5, 1]; t = 0 } unsafe late { t >= 2.5 } horizon 3 s }
+verify P on One {}
+verify P on Range {}
+";
+
+/// Every number of a JSON document is finite (serde writes NaN and infinities as `null`),
+/// and `null` appears only as the value of `violation` or `diverged`.
+fn assert_no_null(v: &serde_json::Value, key: &str) {
+    match v {
+        serde_json::Value::Null => assert!(key == "violation" || key == "diverged", "null at `{key}`"),
+        serde_json::Value::Array(a) => a.iter().for_each(|x| assert_no_null(x, key)),
+        serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| assert_no_null(x, k)),
+        serde_json::Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{n} at `{key}`"),
+        _ => {}
+    }
+}
+
+#[test]
+fn an_exploding_plant_diverges_and_never_violates() {
+    use std::process::ExitCode;
+    let (path, ps) = plans("exploding", EXPLODING, &[("k.json", constant_net(2, 0.0))]);
+    for (plan, samples) in ps.iter().zip([64, 2000]) {
+        let lp = compile(plan);
+        let stats = sample_block(&lp, samples, 5, samples as usize);
+        assert_eq!((stats.violations, stats.diverged), (0, samples), "{}: {:?}", plan.scenario, stats.first);
+        for s in &stats.kept {
+            let blow_up = 1.0 / s.start[0];
+            let at = s.diverged.expect("diverged");
+            assert!(at <= blow_up + 1e-12 && at >= blow_up - 0.01, "x0 {}: diverged at {at}", s.start[0]);
+            assert!(s.violation.is_none());
+            assert!(s.record.states.iter().flatten().all(|v| v.is_finite()), "{:?}", s.record);
+            assert!(s.record.times.iter().all(|t| *t < at));
+        }
+        // Diverged lanes are no candidates, and their margin is no attraction.
+        let cell: Vec<[f64; 2]> = lp.sample_box.iter().map(|b| [b.0, b.1]).collect();
+        let budget = Budget { samples: 256, starts: 4, local_steps: 10, seed: 2, deadline: None };
+        let validate = |_: &Counterexample| -> Result<Proof, String> { panic!("no candidate expected") };
+        assert_eq!(falsify_loop(&lp, &cell, budget, Some(&validate)), Search::default());
+        let mut b = lp.batch();
+        let starts: Vec<f64> = (0..LANES).flat_map(|l| [0.5 + 0.5 * l as f64 / 63.0, 0.0]).collect();
+        lp.run(&mut b, &starts, LANES, true, None);
+        assert!(b.status.iter().all(|s| *s == DIVERGED));
+        assert!(b.rob.iter().all(|r| *r == f64::INFINITY), "{:?}", b.rob);
+    }
+    // The command: no violation (exit 0), and no non-finite number in the trajectory file.
+    let out = path.with_file_name("traj.json");
+    assert_eq!(simulate_command(&path, 500, 1, None, Some(&out)), ExitCode::SUCCESS);
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_no_null(&v, "");
+    for block in v["blocks"].as_array().unwrap() {
+        assert_eq!((&block["violations"], &block["diverged"]), (&serde_json::json!(0), &serde_json::json!(500)));
+        for t in block["trajectories"].as_array().unwrap() {
+            assert!(t["violation"].is_null() && t["diverged"]["at"].as_f64().is_some(), "{t}");
+        }
+    }
+}
+
+#[test]
+fn the_step_size_control_is_deterministic_per_lane() {
+    // Stiffness from a parameter: lanes with k near 3000 need about 2^9 times the first
+    // try's sub-steps, lanes with k near 1 none; they share batches.
+    let spec = "
+system K { state x; state v; input u in [-2, 2]; param k in [1, 3000]; der x = v; der v = -k * v + u - x }
+network n = \"n.json\"
+planner P for K { every 0.2 s; u = 2 * n(x, v) }
+scenario S for K { initial { x in [-1, 1]; v in [-1, 1] } unsafe hit { x >= 0.9 } horizon 2 s }
+verify P on S {}
+";
+    let n = net(
+        2,
+        &[
+            ("[[0.7, -0.3], [-0.5, 0.9], [0.2, 0.4]]", "[0.1, -0.2, 0.05]", "relu"),
+            ("[[-0.8, 0.6, -0.4]]", "[0.02]", "tanh"),
+        ],
+    );
+    let lp = one("adaptive", spec, &[("n.json", n)]);
+    assert_eq!(lp.poly_degree(), None);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| sample_block(&lp, 3000, 11, 300))
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a, b);
+    assert!(a.violations > 0 && a.violations < 3000, "{}", a.violations);
+    assert_eq!(a.diverged, 0);
+    assert_eq!(a.steps.fewest, DEFAULT_SUBSTEPS as u64);
+    assert!(a.steps.most >= 4 * DEFAULT_SUBSTEPS as u64, "{:?}", a.steps);
+    let bits = |s: &BlockStats| -> Vec<u64> {
+        s.kept.iter().flat_map(|k| k.record.states.iter().flatten().map(|v| v.to_bits())).collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    // Alone, a lane takes the same sub-steps and gives the same bits as in any batch.
+    for k in &a.kept {
+        let (rec, v) = replay(&lp, &k.start);
+        assert_eq!(rec, k.record);
+        assert_eq!(v, k.violation);
+    }
+    // Stiff and soft lanes only, in batches of their own: each lane's bits as when mixed.
+    let by_k = |stiff: bool| -> Vec<&Sampled> { a.kept.iter().filter(|s| (s.start[2] > 1000.0) == stiff).collect() };
+    for group in [by_k(true), by_k(false)] {
+        assert!(group.len() > 20);
+        let starts: Vec<f64> = group.iter().take(LANES).flat_map(|s| s.start.clone()).collect();
+        let n = group.len().min(LANES);
+        let mut bt = lp.batch();
+        let mut recs = vec![Record::default(); LANES];
+        lp.run(&mut bt, &starts, n, false, Some(&mut recs));
+        for (l, s) in group.iter().take(n).enumerate() {
+            assert_eq!(recs[l], s.record, "sample {}", s.index);
+        }
+    }
+}
