@@ -1,13 +1,10 @@
 //! The differential harness of `tests/differential.rs` at scale:
 //! `cargo bench --bench differential -- [--seed S] [--specs N] [--threads T] [--timeout SECS]
-//! [--avoid-known] [--bernstein] [--verbose]` (or `HNNC_DIFF_SEED`, `HNNC_DIFF_SPECS`).
+//! [--verbose]` (or `HNNC_DIFF_SEED`, `HNNC_DIFF_SPECS`).
 //! Spec `i` is generated from seed `S + i`;
 //! without a seed, one is taken from the clock and printed. Every spec runs in a child
 //! process of this binary (`--worker SEED`), killed after `--timeout` seconds (default
 //! 300), so that an engine that does not return is reported instead of stalling the run.
-//! Constructs of known engine bugs (`generate::Known`): same-step updates of two clocks
-//! are generated unless `--avoid-known`; `method bernstein` (which does not return) only
-//! with `--bernstein`.
 //!
 //! Each worker also runs the boundary case of its seed (`tests/differential/boundary.rs`).
 //! Prints one line per spec with findings (every spec with `--verbose`), then a summary:
@@ -54,9 +51,8 @@ fn unescape(s: &str) -> String {
 }
 
 /// The child: runs one spec and writes its outcome on stdout, one record a line.
-fn worker(seed: u64, known: differential::generate::Known) {
-    let mut cfg = Config::new(&format!("bench-{seed}"));
-    cfg.known = known;
+fn worker(seed: u64) {
+    let cfg = Config::new(&format!("bench-{seed}"));
     let mut o = run::run_seed(seed, &cfg);
     let b = run::run_boundary(seed, &cfg);
     let _ = std::fs::remove_dir_all(&cfg.root);
@@ -127,15 +123,11 @@ fn feature(f: &str) -> Option<&'static str> {
 /// Runs spec `seed` and its boundary case in a child process (a `hang` or `crash` finding
 /// when it gives no result): the spec's outcome (with both's findings), and the boundary
 /// case's verdict counts.
-fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> (Outcome, Outcome) {
+fn child(exe: &str, seed: u64, timeout: Duration) -> (Outcome, Outcome) {
     let mut o = Outcome::default();
     let mut b = Outcome::default();
-    let spawned = Command::new(exe)
-        .args(["--worker", &seed.to_string()])
-        .args(pass)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn();
+    let spawned =
+        Command::new(exe).args(["--worker", &seed.to_string()]).stdout(Stdio::piped()).stderr(Stdio::null()).spawn();
     let mut ch = match spawned {
         Ok(c) => c,
         Err(e) => {
@@ -211,12 +203,8 @@ fn child(exe: &str, seed: u64, timeout: Duration, pass: &[String]) -> (Outcome, 
 fn main() {
     // `cargo bench` passes `--bench`; unknown arguments are ignored.
     let args: Vec<String> = std::env::args().collect();
-    let known = differential::generate::Known {
-        bernstein: args.iter().any(|a| a == "--bernstein"),
-        cross_clock: !args.iter().any(|a| a == "--avoid-known"),
-    };
     if let Some(seed) = arg(&args, "--worker").and_then(|s| s.parse().ok()) {
-        worker(seed, known);
+        worker(seed);
         return;
     }
     let env = |k: &str| std::env::var(k).ok();
@@ -230,7 +218,6 @@ fn main() {
     let timeout = Duration::from_secs(arg(&args, "--timeout").and_then(|s| s.parse().ok()).unwrap_or(300));
     let verbose = args.iter().any(|a| a == "--verbose");
     let exe = args.first().cloned().unwrap_or_default();
-    let pass: Vec<String> = args.iter().filter(|a| *a == "--bernstein" || *a == "--avoid-known").cloned().collect();
     println!("differential: {specs} specs from seed {seed}, {threads} at a time");
     let t0 = Instant::now();
     let next = AtomicU64::new(0);
@@ -247,7 +234,7 @@ fn main() {
                         break;
                     }
                     let spec_seed = seed.wrapping_add(i);
-                    let (o, b) = child(&exe, spec_seed, timeout, &pass);
+                    let (o, b) = child(&exe, spec_seed, timeout);
                     if let Ok(mut t) = boundary.lock() {
                         t.add(&b);
                     }

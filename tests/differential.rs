@@ -12,8 +12,8 @@
 //! of CPU, 30 to 40 s of it in the engine. `HNNC_DIFF_SPECS=N` runs another count;
 //! `cargo bench --bench differential` runs any seed and many more specs.
 //!
-//! Constructs of known engine bugs are not generated here (`generate::Known`); the saved
-//! cases that show them are listed in [`KNOWN_FAILING`].
+//! Every saved case (`tests/differential/cases/`, minimised from harness findings) must
+//! pass the same checks as a generated spec.
 
 #[path = "differential/mod.rs"]
 mod differential;
@@ -43,7 +43,7 @@ fn every_generated_spec_checks() {
     let mut bad = Vec::new();
     for seed in 0..300u64 {
         let dir = root.join(format!("seed-{seed}"));
-        if let Err(e) = run::prepare(seed, Default::default(), &dir) {
+        if let Err(e) = run::prepare(seed, &dir) {
             bad.push(format!("seed {seed}: {e}"));
         }
         let _ = std::fs::remove_dir_all(&dir);
@@ -122,31 +122,11 @@ fn show() {
         Some(d) => std::path::PathBuf::from(d),
         None => std::env::temp_dir().join(format!("hnnc-differential-show-{}", std::process::id())),
     };
-    let known =
-        differential::generate::Known { bernstein: false, cross_clock: std::env::var_os("HNNC_DIFF_KNOWN").is_some() };
-    match run::prepare(seed, known, &dir) {
+    match run::prepare(seed, &dir) {
         Ok((d, _)) => println!("{}", d.render()),
         Err(e) => println!("{e}"),
     }
 }
-
-/// How a known failing case fails.
-enum Fails {
-    /// The harness reports findings.
-    Findings,
-    /// `hnnc verify` does not return (checked with a 20 s limit on the process).
-    Hangs,
-}
-
-/// Saved cases (`tests/differential/cases/*.hnn`, minimised from harness findings) that
-/// still fail, with why; [`saved_cases`] skips them until the engine is fixed. Every other
-/// saved case must pass the same checks as a generated spec.
-const KNOWN_FAILING: &[(&str, Fails, &str)] = &[(
-    "reset_state_unsafe_rk4.hnn",
-    Fails::Findings,
-    "hnnc::sim never checks the state after a planner's reset when the flow is integrated by RK4 \
-         (only the end of every sub-step): a violation there is missed, and the engine answers UNKNOWN, not UNSAFE",
-)];
 
 fn cases_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/differential/cases")
@@ -163,10 +143,6 @@ fn saved_cases() {
     let mut failed = Vec::new();
     for spec in &specs {
         let name = spec.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        if let Some((_, _, why)) = KNOWN_FAILING.iter().find(|k| k.0 == name) {
-            eprintln!("{name}: skipped (known failing: {why})");
-            continue;
-        }
         let o = run::run_file(spec, &cfg);
         eprintln!("{name}: {} blocks, {} safe, {} unsafe, {} unknown", o.blocks, o.safe, o.unsafe_, o.unknown);
         for f in &o.findings {
@@ -175,50 +151,6 @@ fn saved_cases() {
     }
     let _ = std::fs::remove_dir_all(&cfg.root);
     assert!(failed.is_empty(), "{}", failed.join("\n"));
-}
-
-/// Every known failing case still fails (remove it from [`KNOWN_FAILING`] when it passes):
-/// `cargo test --release --test differential known_failing -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn known_failing_cases_still_fail() {
-    let cfg = Config::new("known");
-    for (name, fails, why) in KNOWN_FAILING {
-        let spec = cases_dir().join(name);
-        eprintln!("{name} ({why}):");
-        match fails {
-            Fails::Findings => {
-                let o = run::run_file(&spec, &cfg);
-                for f in &o.findings {
-                    eprintln!("  [{}] {}: {}", f.kind, f.block, f.detail);
-                }
-                assert!(!o.findings.is_empty(), "{name} passes now: remove it from KNOWN_FAILING");
-            }
-            Fails::Hangs => {
-                let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hnnc"))
-                    .args(["verify", &spec.display().to_string(), "--time-limit", "3", "--quiet"])
-                    .stdout(std::process::Stdio::null())
-                    .stderr(std::process::Stdio::null())
-                    .spawn()
-                    .expect("hnnc runs");
-                let t0 = std::time::Instant::now();
-                let done = loop {
-                    if let Ok(Some(_)) = child.try_wait() {
-                        break true;
-                    }
-                    if t0.elapsed().as_secs() >= 20 {
-                        let _ = child.kill();
-                        let _ = child.wait();
-                        break false;
-                    }
-                    std::thread::sleep(std::time::Duration::from_millis(100));
-                };
-                eprintln!("  `hnnc verify` {}", if done { "returned" } else { "did not return within 20 s" });
-                assert!(!done, "{name} returns now: remove it from KNOWN_FAILING and check it with the harness");
-            }
-        }
-    }
-    let _ = std::fs::remove_dir_all(&cfg.root);
 }
 
 /// Prints the boundary case of `HNNC_DIFF_SEED`:
@@ -241,9 +173,7 @@ fn trace() {
     let start: Vec<f64> =
         std::env::var("HNNC_DIFF_START").unwrap_or_default().split(',').filter_map(|v| v.trim().parse().ok()).collect();
     let dir = std::env::temp_dir().join(format!("hnnc-differential-trace-{}", std::process::id()));
-    let known =
-        differential::generate::Known { bernstein: false, cross_clock: std::env::var_os("HNNC_DIFF_KNOWN").is_some() };
-    let (_, plans) = run::prepare(seed, known, &dir).expect("the spec checks");
+    let (_, plans) = run::prepare(seed, &dir).expect("the spec checks");
     for plan in &plans {
         let sim = differential::sim::Sim::new(plan).expect("networks");
         let tr = sim.run(&start, None);

@@ -558,7 +558,9 @@ impl Loop {
             return;
         }
         for l in 0..LANES {
-            if b.status[l] == RUNNING && b.regs[..self.states].iter().any(|x| !(x[l].abs() <= DIVERGED_BOUND)) {
+            if b.status[l] == RUNNING
+                && b.regs[..self.states].iter().any(|x| x[l].is_nan() || x[l].abs() > DIVERGED_BOUND)
+            {
                 diverge(b, l, t);
             }
         }
@@ -682,8 +684,10 @@ impl Loop {
             }
             self.control(b, k, updated);
             if self.resets {
-                // A planner's reset may have set a discrete state.
+                // A planner's reset may have set a discrete state: the state after it is
+                // reached (the flow starts from it), so it is checked at t_k.
                 self.diverge_check(b, t);
+                self.point_check(b, &[t; LANES], &[true; LANES], robustness);
             }
             if let Some(recs) = records.as_deref_mut() {
                 let hier = matches!(self.ctrl, Ctrl::Hier { .. });

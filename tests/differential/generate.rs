@@ -155,8 +155,6 @@ pub struct Verify {
 #[derive(Debug, Clone)]
 pub struct Draft {
     pub seed: u64,
-    /// Which known-bug constructs are generated.
-    pub known: Known,
     rng: Rng,
     /// Every state in declaration order (the plan's order).
     pub states: Vec<String>,
@@ -189,23 +187,6 @@ pub struct Probe {
 }
 
 const MODE_NAMES: [&str; 3] = ["md0", "md1", "md2"];
-
-/// Constructs that meet known engine bugs (the saved cases in `tests/differential/cases/`
-/// and `KNOWN_FAILING` in `tests/differential.rs`): generated only when asked for, so that
-/// the fixed-seed run passes until they are fixed. The random draws are the same either
-/// way; only what is written differs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Known {
-    /// `method bernstein`: the engine's Bernstein enclosure never returns when every input
-    /// of the network is a point, which every validated replay of a counterexample meets
-    /// (`cases/bernstein_point_hang.hnn`).
-    pub bernstein: bool,
-    /// Updates timed by two clocks on the same step: the plan orders them by their written
-    /// times, not in source order (`cases/update_order_two_clocks.hnn`). Without this, an
-    /// update that shares its step with an update of the other clock is timed by that
-    /// update's clock instead.
-    pub cross_clock: bool,
-}
 
 impl Draft {
     fn has(&self, s: &str) -> bool {
@@ -540,18 +521,6 @@ impl Draft {
                 updates.push((j, Update { clock, time: start + j as i64 * self.period, assigns }));
             }
         }
-        if !self.known.cross_clock {
-            // Same-step updates by one clock only (see `Known::cross_clock`).
-            for i in 0..updates.len() {
-                if let Some((_, first)) = updates[..i].iter().find(|u| u.0 == updates[i].0) {
-                    let clock = first.clock.clone();
-                    let start = self.clocks.iter().find(|c| c.0 == clock).map_or(0, |c| c.1);
-                    let j = updates[i].0;
-                    updates[i].1.clock = clock;
-                    updates[i].1.time = start + j as i64 * self.period;
-                }
-            }
-        }
         let updates = updates.into_iter().map(|u| u.1).collect();
         Scenario { name, initial, updates, steps, sets: Vec::new(), windows: Vec::new() }
     }
@@ -662,7 +631,7 @@ fn sum(terms: Vec<(String, E)>) -> E {
 }
 
 /// The draft of the spec of `seed`.
-pub fn draft(seed: u64, known: Known) -> Draft {
+pub fn draft(seed: u64) -> Draft {
     let mut r = Rng::new(seed);
     let n_cont = *r.pick(&[1, 1, 2, 2, 2, 3]);
     let cont: Vec<String> = ["x", "y", "z"][..n_cont].iter().map(|s| s.to_string()).collect();
@@ -717,7 +686,6 @@ pub fn draft(seed: u64, known: Known) -> Draft {
     let period = *r.pick(&[10, 20, 25, 30, 40, 50]);
     let mut d = Draft {
         seed,
-        known,
         rng: r.fork(0x5e7),
         states,
         cont,
@@ -845,7 +813,7 @@ impl Draft {
         match r.below(10) {
             0 => options.push("method interval".into()),
             1 => options.push(format!("method taylor(order {})", 2 + r.below(3))),
-            2 if self.known.bernstein => options.push(format!("method bernstein(degree {})", 2 + r.below(2))),
+            2 => options.push(format!("method bernstein(degree {})", 2 + r.below(2))),
             _ => {}
         }
         if r.chance(0.15) {

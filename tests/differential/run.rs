@@ -43,8 +43,6 @@ pub struct Config {
     pub time_limit_s: f64,
     /// Where case folders are written.
     pub root: PathBuf,
-    /// Constructs of known engine bugs to generate anyway.
-    pub known: generate::Known,
 }
 
 impl Config {
@@ -54,7 +52,6 @@ impl Config {
             compare: 48,
             time_limit_s: 3.0,
             root: std::env::temp_dir().join(format!("hnnc-differential-{tag}-{}", std::process::id())),
-            known: generate::Known { bernstein: true, cross_clock: true },
         }
     }
 }
@@ -117,12 +114,12 @@ pub fn plans_of(spec: &Path) -> Result<Vec<ReachPlan>, String> {
 
 /// The spec of `seed`, its sets placed from a probe of its draft, written to `dir`, with
 /// its plans. `Err` when a generated text does not check (a generator bug).
-pub fn prepare(seed: u64, known: generate::Known, dir: &Path) -> Result<(Draft, Vec<ReachPlan>), String> {
+pub fn prepare(seed: u64, dir: &Path) -> Result<(Draft, Vec<ReachPlan>), String> {
     // A draft whose trajectories diverge (a quadratic plant) is replaced by another.
     let mut last = None;
     for attempt in 0..8u64 {
         let draft_seed = if attempt == 0 { seed } else { seed ^ attempt.wrapping_mul(0x2545_f491_4f6c_dd1d) };
-        match prepare_draft(seed, draft_seed, known, dir)? {
+        match prepare_draft(seed, draft_seed, dir)? {
             Some(ok) => return Ok(ok),
             None => last = Some(draft_seed),
         }
@@ -133,13 +130,8 @@ pub fn prepare(seed: u64, known: generate::Known, dir: &Path) -> Result<(Draft, 
 /// Largest magnitude of a probed state for a usable draft.
 const PROBE_LIMIT: f64 = 1e3;
 
-fn prepare_draft(
-    seed: u64,
-    draft_seed: u64,
-    known: generate::Known,
-    dir: &Path,
-) -> Result<Option<(Draft, Vec<ReachPlan>)>, String> {
-    let mut d = generate::draft(draft_seed, known);
+fn prepare_draft(seed: u64, draft_seed: u64, dir: &Path) -> Result<Option<(Draft, Vec<ReachPlan>)>, String> {
+    let mut d = generate::draft(draft_seed);
     d.seed = seed;
     write_files(dir, &d.files())?;
     let spec = dir.join("spec.hnn");
@@ -594,7 +586,7 @@ fn compare_sim(
 pub fn run_seed(seed: u64, cfg: &Config) -> Outcome {
     let mut out = Outcome::default();
     let dir = cfg.root.join(format!("seed-{seed}"));
-    match prepare(seed, cfg.known, &dir) {
+    match prepare(seed, &dir) {
         Err(e) => out.findings.push(Finding { kind: "generator", block: String::new(), detail: e }),
         Ok((d, plans)) => {
             out.features = features(&d, &plans);
