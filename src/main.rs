@@ -75,7 +75,13 @@ enum Command {
         time_limit: Option<f64>,
     },
     /// Fit the target planner's networks of every train item to its expert; write them.
-    Train { spec: PathBuf },
+    Train {
+        spec: PathBuf,
+        /// The training seed of every train item (instead of its `seed`): vary it without
+        /// editing the spec.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Sample trajectories of every verify block and check them (exit 1 on a violation).
     Simulate {
         spec: PathBuf,
@@ -131,7 +137,7 @@ fn main() -> ExitCode {
         Command::Test { paths, jobs, time_limit } => {
             driver::test(&paths, &driver::VerifyArgs { jobs, time_limit_s: time_limit, ..Default::default() })
         }
-        Command::Train { spec } => hnnc::train::train_command(&spec),
+        Command::Train { spec, seed } => hnnc::train::train_command(&spec, seed),
         Command::Lsp => driver::lsp(),
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())

@@ -207,8 +207,29 @@ fn degenerate_inputs_still_draw() {
 fn a_set_that_changes_with_updates_is_drawn_per_phase() {
     // The left turn's shrinking window: tau_min is 13, 15, 17, 19, 20 from t = 6, 7, 8, 9,
     // 10 (1 to 4 s after the start), so the collision set is drawn five times.
-    let (report, figs) = verify_plot("specs/left_turn.hnn", Some("p1,t"), 0, "left-turn");
-    check_figure(&report, &figs);
+    // The paper's two hierarchical blocks only (the spec's other blocks take minutes).
+    let dir = out_dir("left-turn");
+    let figs = dir.join("figs");
+    for block in ["Hierarchical on ShrinkingWindow", "Hierarchical on FixedWindow"] {
+        let report = dir.join("report.json");
+        let (r, f) = (report.display().to_string(), figs.display().to_string());
+        let out = hnnc(&[
+            "verify",
+            "specs/left_turn.hnn",
+            "--quiet",
+            "--only",
+            block,
+            "--report",
+            &r,
+            "--plot",
+            &f,
+            "--axes",
+            "p1,t",
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let report: Report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        check_figure(&report, &figs);
+    }
     let text = std::fs::read_to_string(figs.join("Hierarchical_on_ShrinkingWindow.svg")).unwrap();
     for from in ["0", "1", "2", "3", "4"] {
         let label = format!("unsafe collision from {from}");

@@ -608,7 +608,8 @@ pub enum TriggerSyntax {
 pub struct Train {
     pub target: usize,
     pub expert: usize,
-    pub scenario: usize,
+    /// The training scenarios; `samples` trajectories from each.
+    pub scenarios: Vec<usize>,
     pub hidden: Vec<usize>,
     pub hidden_activation: Activation,
     pub output_activation: Activation,

@@ -422,10 +422,16 @@ impl Checker<'_> {
         };
         let target = self.resolve(file, &t.target, "a planner", pick_planner);
         let expert = self.resolve(file, &t.expert, "a planner", pick_planner);
-        let scenario = self.resolve(file, &t.scenario, "a scenario", |g| match g {
-            Global::Scenario(i) => Some(*i),
-            _ => None,
-        });
+        let scenarios: Vec<Option<usize>> = t
+            .scenarios
+            .iter()
+            .map(|s| {
+                self.resolve(file, s, "a scenario", |g| match g {
+                    Global::Scenario(i) => Some(*i),
+                    _ => None,
+                })
+            })
+            .collect();
         let mut seen: Vec<&'static str> = Vec::new();
         let (mut hidden, mut hidden_act, mut output_act) = (vec![10, 10], Activation::Relu, Activation::Tanh);
         let (mut samples, mut seed, mut epochs) = (DEFAULT_TRAIN_SAMPLES, 0, None);
@@ -462,19 +468,23 @@ impl Checker<'_> {
                 TrainOption::Epochs(e, _) => epochs = self.whole_number(file, e, "the number of epochs", 1, 1_000_000),
             }
         }
-        let (Some(ti), Some(ei), Some(si)) = (target, expert, scenario) else {
+        let (Some(ti), Some(ei)) = (target, expert) else {
             return;
         };
-        let (tp, ep, sc) = (&self.model.planners[ti], &self.model.planners[ei], &self.model.scenarios[si]);
-        if !tp.ok || !ep.ok || !sc.ok {
+        let Some(sis) = scenarios.into_iter().collect::<Option<Vec<usize>>>() else {
+            return;
+        };
+        let (tp, ep) = (&self.model.planners[ti], &self.model.planners[ei]);
+        if !tp.ok || !ep.ok || sis.iter().any(|s| !self.model.scenarios[*s].ok) {
             return;
         }
         // (message, span, label) of each problem; the expert's declaration is shown too.
         let mut problems: Vec<(String, Span, &str)> = Vec::new();
-        if tp.system != ep.system || tp.system != sc.system {
+        if tp.system != ep.system || sis.iter().any(|s| self.model.scenarios[*s].system != tp.system) {
+            let last = t.scenarios.last().map_or(t.expert.span, |s| s.span);
             problems.push((
-                "the target planner, the expert and the scenario must be for the same system".into(),
-                t.target.span.to(t.scenario.span),
+                "the target planner, the expert and the scenarios must be for the same system".into(),
+                t.target.span.to(last),
                 "not all for one system",
             ));
         }
@@ -527,7 +537,7 @@ impl Checker<'_> {
         self.model.trains.push(Train {
             target: ti,
             expert: ei,
-            scenario: si,
+            scenarios: sis,
             hidden,
             hidden_activation: hidden_act,
             output_activation: output_act,

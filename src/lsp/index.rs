@@ -395,7 +395,7 @@ impl Index {
                 self.link(file, &v.scenario, s);
             }
             Item::Train(t) => {
-                for n in [&t.target, &t.expert, &t.scenario] {
+                for n in [&t.target, &t.expert].into_iter().chain(&t.scenarios) {
                     let d = self.global(&n.text);
                     self.link(file, n, d);
                 }

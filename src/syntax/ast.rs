@@ -382,7 +382,8 @@ impl VerifyOption {
 pub struct Train {
     pub target: Name,
     pub expert: Name,
-    pub scenario: Name,
+    /// One or more training scenarios (`on A, B`).
+    pub scenarios: Vec<Name>,
     pub options: Vec<TrainOption>,
     pub span: Span,
 }

@@ -259,12 +259,15 @@ impl Builder<'_> {
             Rule::train => {
                 let target = self.name(&mut k, span)?;
                 let expert = self.name(&mut k, span)?;
-                let scenario = self.name(&mut k, span)?;
+                let mut scenarios = vec![self.name(&mut k, span)?];
                 let mut options = Vec::new();
                 while let Some(o) = k.next() {
-                    options.push(self.train_option(o)?);
+                    match o.as_rule() {
+                        Rule::ident | Rule::reserved_name => scenarios.push(self.name_of(&o)),
+                        _ => options.push(self.train_option(o)?),
+                    }
                 }
-                Item::Train(Train { target, expert, scenario, options, span })
+                Item::Train(Train { target, expert, scenarios, options, span })
             }
             _ => return self.bug(span, "unexpected item"),
         })

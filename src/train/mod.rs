@@ -23,8 +23,8 @@ use std::process::ExitCode;
 /// Exit code of a training failure (no data, unsupported target form, cannot write).
 pub const EXIT_TRAIN_FAILURE: u8 = 1;
 
-/// `hnnc train SPEC`.
-pub fn train_command(spec: &Path) -> ExitCode {
+/// `hnnc train SPEC [--seed S]`: `seed` replaces every train item's `seed`.
+pub fn train_command(spec: &Path, seed: Option<u64>) -> ExitCode {
     let files = bootstrap::Bootstrap::new();
     let checked = match bootstrap::check(spec, &files) {
         Some(c) => c,
@@ -37,7 +37,9 @@ pub fn train_command(spec: &Path) -> ExitCode {
     }
     let mut written: Vec<String> = Vec::new();
     for t in trains {
-        match train_one(&checked.model, t, &spec.display().to_string()) {
+        let mut t = t.clone();
+        t.seed = seed.unwrap_or(t.seed);
+        match train_one(&checked.model, &t, &spec.display().to_string()) {
             Ok(mut w) => written.append(&mut w),
             Err(e) => {
                 eprintln!("error: {e}");
@@ -188,10 +190,17 @@ fn train_one(model: &Model, t: &Train, spec: &str) -> Result<Vec<String>, String
     let tp = &model.planners[t.target];
     let ep = &model.planners[t.expert];
     let plan = target::analyse(model, tp)?;
-    let samples = rollout::run(model, ep, &model.scenarios[t.scenario], t, &plan)?;
+    let scenarios: Vec<&crate::check::model::Scenario> = t.scenarios.iter().map(|s| &model.scenarios[*s]).collect();
+    let samples = rollout::run(model, ep, &scenarios, t, &plan)?;
+    let names: Vec<&str> = scenarios.iter().map(|s| s.name.as_str()).collect();
     eprintln!(
-        "train {} from {} on {}: {} trajectories, {} control steps",
-        tp.name, ep.name, model.scenarios[t.scenario].name, t.samples, samples.steps
+        "train {} from {} on {} (seed {}): {} trajectories, {} control steps",
+        tp.name,
+        ep.name,
+        names.join(", "),
+        t.seed,
+        t.samples * scenarios.len() as u64,
+        samples.steps
     );
     // Nothing is written unless every network has data.
     for (job, data) in plan.jobs.iter().zip(&samples.data) {

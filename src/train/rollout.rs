@@ -128,8 +128,26 @@ fn no_net(_: usize, _: usize) -> Option<f64> {
     None
 }
 
-/// Rolls out the expert from `t.samples` initial states and collects the rows.
-pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -> Result<Samples, String> {
+/// Rolls out the expert from `t.samples` initial states of each scenario and collects the
+/// rows. The trajectories of scenario `k` draw their starts with sample indices
+/// `k * samples ..`, so that no two scenarios share a random stream.
+pub fn run(model: &Model, ep: &Planner, scenarios: &[&Scenario], t: &Train, plan: &Plan) -> Result<Samples, String> {
+    let mut out = Samples { steps: 0, data: plan.jobs.iter().map(|_| Data::default()).collect() };
+    for (k, sc) in scenarios.iter().enumerate() {
+        run_scenario(model, ep, sc, t, plan, k as u64 * t.samples, &mut out)?;
+    }
+    Ok(out)
+}
+
+fn run_scenario(
+    model: &Model,
+    ep: &Planner,
+    sc: &Scenario,
+    t: &Train,
+    plan: &Plan,
+    first: u64,
+    out: &mut Samples,
+) -> Result<(), String> {
     let sys = &model.systems[ep.system];
     let period = mid(ep.period);
     if period <= 0.0 || period.is_nan() {
@@ -158,10 +176,9 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
     };
     let (ns, ni) = (sys.states.len(), sys.inputs.len());
     let flow: Vec<Expr> = sys.flow.iter().map(|f| f.clone().unwrap_or(Expr::Const { lo: 0.0, hi: 0.0 })).collect();
-    let mut data: Vec<Data> = plan.jobs.iter().map(|_| Data::default()).collect();
-    let mut steps = 0;
+    let (data, steps) = (&mut out.data, &mut out.steps);
     let nets = no_net;
-    for i in 0..t.samples {
+    for i in first..first + t.samples {
         let mut x: Vec<f64> = (0..ns)
             .map(|j| {
                 let b = sc.initial.get(j).map_or(Bounds::point(0.0), |r| r.outer());
@@ -179,7 +196,8 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             .collect();
         let mut mode: Option<usize> = None;
         for k in 0..horizon {
-            // Updates at this step, all read before any is written.
+            // Updates at this step in source order; the assignments of one update are
+            // simultaneous (all read before any is written).
             for (_, u) in updates.iter().filter(|(s, _)| *s == k) {
                 let zero = vec![0.0; ni];
                 let env = Env { x: &x, u: &zero, p: &p, net: &nets };
@@ -191,6 +209,10 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             }
             let mut u = vec![0.0; ni];
             let triggered = trigger_at(k);
+            // What the expert's rules decide on this state, triggered or not: the behavior
+            // network learns it at every control step (also after updates, where a
+            // re-triggered planner calls it).
+            let mut decided = None;
             let (assign, reset) = match &ep.control {
                 Control::Single { assign, reset } => (assign, reset),
                 Control::Hierarchical { behavior, selection, modes } => {
@@ -200,9 +222,10 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
                     let Selection::Rules { rules } = selection else {
                         return Err(format!("the expert `{}` uses `argmax`, which needs a network", ep.name));
                     };
+                    let env = Env { x: &x, u: &u, p: &p, net: &nets };
+                    decided = select(rules, &env)?.or(mode).or(Some(0));
                     if triggered || mode.is_none() {
-                        let env = Env { x: &x, u: &u, p: &p, net: &nets };
-                        mode = select(rules, &env)?.or(mode).or(Some(0));
+                        mode = decided;
                     }
                     let m = mode.unwrap_or(0);
                     match modes.get(m) {
@@ -224,19 +247,17 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             if x.iter().chain(&u).any(|v| !v.is_finite()) {
                 break;
             }
-            let mode_name = match &ep.control {
-                Control::Hierarchical { modes, .. } => mode.and_then(|m| modes.get(m)).map(|m| m.name.as_str()),
+            let name_of = |m: Option<usize>| match &ep.control {
+                Control::Hierarchical { modes, .. } => m.and_then(|m| modes.get(m)).map(|m| m.name.as_str()),
                 Control::Single { .. } => None,
             };
-            steps += 1;
-            for (job, d) in plan.jobs.iter().zip(&mut data) {
+            let (mode_name, decided_name) = (name_of(mode), name_of(decided));
+            *steps += 1;
+            for (job, d) in plan.jobs.iter().zip(data.iter_mut()) {
                 let env = Env { x: &x, u: &u, p: &p, net: &nets };
                 match &job.kind {
                     JobKind::Behavior { levels, modes, .. } => {
-                        if !triggered {
-                            continue;
-                        }
-                        let Some(target) = mode_name.and_then(|n| modes.iter().position(|m| m == n)) else {
+                        let Some(target) = decided_name.and_then(|n| modes.iter().position(|m| m == n)) else {
                             continue;
                         };
                         let xin: Vec<f64> = job.args.iter().map(|a| eval(a, &env)).collect::<Result<_, _>>()?;
@@ -271,7 +292,7 @@ pub fn run(model: &Model, ep: &Planner, sc: &Scenario, t: &Train, plan: &Plan) -
             x = integrate(&flow, &x, &u, &p, period)?;
         }
     }
-    Ok(Samples { steps, data })
+    Ok(())
 }
 
 /// RK4 over one control period with 8 sub-steps, inputs held.
