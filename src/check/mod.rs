@@ -9,6 +9,7 @@ pub mod exact;
 mod expr;
 pub mod files;
 mod load;
+mod methods;
 pub mod model;
 mod names;
 pub mod netfile;

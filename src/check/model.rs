@@ -579,6 +579,9 @@ pub struct Verify {
     pub expect: Option<Expectation>,
     /// `None`: the engine's default for the network sizes.
     pub method: Option<Method>,
+    /// `method ... for NAMES`: (model network index, its method), for networks the
+    /// planner calls; every other network uses `method`.
+    pub network_methods: Vec<(usize, Method)>,
     pub partition: Partition,
     pub samples: Option<u64>,
     pub time_limit_s: Option<f64>,

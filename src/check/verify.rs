@@ -3,15 +3,14 @@
 
 use super::bounds;
 use super::exact::{Exact, Value};
-use super::model::{
-    BinOp, Bounds, Control, Expectation, Method, Partition, Range, Train, Trigger, TriggerSyntax, Verify,
-};
+use super::methods::OwnMethods;
+use super::model::{BinOp, Bounds, Control, Expectation, Partition, Range, Train, Trigger, TriggerSyntax, Verify};
 use super::names::Global;
 use super::netfile::Activation;
 use super::system::NOT_EXACT;
 use super::{At, Checker};
 use crate::diag::{Code, Diagnostic, FileId, Span};
-use crate::syntax::{self as ast, Expect, MethodSyntax, TrainOption, VerifyOption};
+use crate::syntax::{self as ast, Expect, TrainOption, VerifyOption};
 
 /// Defaults when a method is named without its parameter.
 pub const DEFAULT_BERNSTEIN_DEGREE: u32 = 3;
@@ -73,6 +72,7 @@ impl Checker<'_> {
         };
         let mut expect = None;
         let mut method = None;
+        let mut own_methods = OwnMethods::default();
         let mut partition = Partition::Auto;
         let mut samples = None;
         let mut time_limit_s = None;
@@ -84,25 +84,17 @@ impl Checker<'_> {
                     once(self, "expect", *span);
                     expect = Some((e, *span));
                 }
-                VerifyOption::Method(m, span) => {
+                VerifyOption::Method(m, nets, span) if nets.is_empty() => {
                     once(self, "method", *span);
-                    method = match m {
-                        MethodSyntax::Interval => Some(Method::Interval),
-                        MethodSyntax::Bernstein(d) => {
-                            let degree = match d {
-                                Some(e) => self.whole_number(file, e, "a Bernstein degree", 1, 12).map(|x| x as u32),
-                                None => Some(DEFAULT_BERNSTEIN_DEGREE),
-                            };
-                            degree.map(|degree| Method::Bernstein { degree })
+                    method = self.method_value(file, m);
+                }
+                VerifyOption::Method(m, nets, _) => {
+                    let value = self.method_value(file, m);
+                    for name in nets {
+                        if let Some(net) = self.network_for_method(file, name) {
+                            own_methods.note(self, file, net, name.span, value);
                         }
-                        MethodSyntax::Taylor(o) => {
-                            let order = match o {
-                                Some(e) => self.whole_number(file, e, "a Taylor order", 1, 12).map(|x| x as u32),
-                                None => Some(DEFAULT_TAYLOR_ORDER),
-                            };
-                            order.map(|order| Method::Taylor { order })
-                        }
-                    };
+                    }
                 }
                 VerifyOption::Partition(p, span) => {
                     once(self, "partition", *span);
@@ -279,6 +271,7 @@ impl Checker<'_> {
                 format!("control period {} s", show(&period)),
             ));
         }
+        let network_methods = own_methods.of_called(self, file, pi);
         let expectation = expect.and_then(|(e, span)| self.expectation(file, e, span, si));
         if self.error_count() != errors_before {
             return;
@@ -288,6 +281,7 @@ impl Checker<'_> {
             scenario: si,
             expect: expectation,
             method,
+            network_methods,
             partition,
             samples,
             time_limit_s,

@@ -94,7 +94,9 @@ codes! {
     BadOption = "E0703", "option value invalid";
     DuplicateOption = "E0704", "option given twice";
     TrainMismatch = "E0705", "expert and target do not fit";
+    NetworkMethodTwice = "E0706", "network given a method twice";
     // Warnings
     UnusedUpdateTrigger = "W0001", "`trigger on update` in a scenario without updates";
     UnusedItem = "W0002", "item declared but never used";
+    MethodForUncalled = "W0003", "method given for a network the planner does not call";
 }

@@ -16,7 +16,8 @@ type NetCache = RefCell<Vec<(usize, Vec<Expr>, Vec<TaylorModel>)>>;
 /// the same arguments are enclosed once (the behavior network appears in every rule).
 pub struct Eval<'a> {
     pub nets: &'a [Network],
-    pub method: Method,
+    /// `methods[i]` over-approximates network `i` (its own or the block's method).
+    pub methods: &'a [Method],
     pub states: &'a [TaylorModel],
     pub params: &'a [Interval],
     cache: NetCache,
@@ -27,8 +28,13 @@ fn model(e: TmError) -> Why {
 }
 
 impl<'a> Eval<'a> {
-    pub fn new(nets: &'a [Network], method: Method, states: &'a [TaylorModel], params: &'a [Interval]) -> Eval<'a> {
-        Eval { nets, method, states, params, cache: RefCell::new(Vec::new()) }
+    pub fn new(
+        nets: &'a [Network],
+        methods: &'a [Method],
+        states: &'a [TaylorModel],
+        params: &'a [Interval],
+    ) -> Eval<'a> {
+        Eval { nets, methods, states, params, cache: RefCell::new(Vec::new()) }
     }
 
     fn constant(&self, c: Interval) -> Result<TaylorModel, Why> {
@@ -143,8 +149,9 @@ impl<'a> Eval<'a> {
             return Ok(outs.clone());
         }
         let network = self.nets.get(net).ok_or_else(|| bad_index("network", net))?;
+        let method = *self.methods.get(net).ok_or_else(|| bad_index("network method", net))?;
         let inputs: Vec<TaylorModel> = args.iter().map(|a| self.eval(a)).collect::<Result<_, _>>()?;
-        let outs = enclose(network, &inputs, self.method).map_err(|e| Why::Network(e.to_string()))?;
+        let outs = enclose(network, &inputs, method).map_err(|e| Why::Network(e.to_string()))?;
         self.cache.borrow_mut().push((net, args.to_vec(), outs.clone()));
         Ok(outs)
     }

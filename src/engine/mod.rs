@@ -12,6 +12,7 @@
 
 pub mod cell;
 pub mod lower;
+pub mod methods;
 pub mod params;
 pub mod partition;
 pub mod replay;
@@ -19,7 +20,7 @@ pub mod sets;
 #[cfg(test)]
 mod tests;
 
-use crate::check::model::{Method as PlanMethod, Partition};
+use crate::check::model::Partition;
 use crate::nn::Network;
 use crate::nn::bounds::Method;
 use crate::numeric::{self, FlowSettings, Interval};
@@ -170,7 +171,8 @@ pub struct Ctx<'a> {
     pub plan: &'a ReachPlan,
     pub targets: Vec<Target>,
     pub nets: &'a [Network],
-    pub method: Method,
+    /// One per network: its over-approximation ([`methods::network_methods`]).
+    pub methods: Vec<Method>,
     pub flow: Vec<numeric::Expr>,
     pub params: Vec<Interval>,
     pub period: Interval,
@@ -280,19 +282,9 @@ pub const MAX_CELLS: usize = 200_000;
 /// Validated replays per block: candidates that keep failing are noted, not replayed.
 pub const MAX_REPLAYS: usize = 8;
 
-fn method_of(m: Option<PlanMethod>) -> Method {
-    match m {
-        None => DEFAULT_METHOD,
-        Some(PlanMethod::Interval) => Method::Interval,
-        Some(PlanMethod::Bernstein { degree }) => Method::Bernstein { degree },
-        Some(PlanMethod::Taylor { order }) => Method::Taylor { order },
-    }
-}
-
 /// Runs the plan: falsification first, then partition and union.
 pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockResult {
     let start = Instant::now();
-    let method = method_of(plan.settings.method);
     let limit = opts.time_limit_s.or(plan.settings.time_limit_s);
     let deadline = limit.filter(|s| s.is_finite() && *s > 0.0).map(|s| start + std::time::Duration::from_secs_f64(s));
     let samples = plan.settings.samples.unwrap_or_else(|| default_samples(plan.setup.horizon_steps));
@@ -302,7 +294,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         Partition::Fixed { width } => format!("{width}"),
     };
     let tuning = Tuning {
-        method: method.to_string(),
+        method: methods::label(plan),
         order: DEFAULT_ORDER,
         partition,
         rounds: Vec::new(),
@@ -341,7 +333,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         plan: &analysed,
         targets: targets(&analysed),
         nets,
-        method,
+        methods: methods::network_methods(plan),
         flow: flow.clone().unwrap_or_default(),
         params: Vec::new(),
         period,

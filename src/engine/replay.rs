@@ -64,7 +64,7 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
                 t.mid()
             ));
         }
-        let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
+        let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params);
         let modes = step_modes(ctx, &eval, k, mode).map_err(|w| w.to_string())?;
         let [m] = modes.as_slice() else {
             return Err(format!("the behavior layer's choice at t = {} s is not decided by the enclosure", t.mid()));

@@ -89,6 +89,9 @@ pub struct NetworkPlan {
     pub inputs: usize,
     pub outputs: usize,
     pub activations: Vec<Activation>,
+    /// This network's own method (`method ... for NAME`); absent: `settings.method`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<Method>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -208,6 +211,7 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
                 inputs: n.inputs,
                 outputs: n.outputs,
                 activations: n.activations.clone(),
+                method: v.network_methods.iter().find(|(net, _)| net == i).map(|(_, m)| *m),
             }
         })
         .collect();

@@ -355,7 +355,8 @@ pub enum MethodSyntax {
 #[derive(Debug, Clone, PartialEq)]
 pub enum VerifyOption {
     Expect(Expect, Span),
-    Method(MethodSyntax, Span),
+    /// `method M` (no names: the block's method) or `method M for n1, n2`.
+    Method(MethodSyntax, Vec<Name>, Span),
     /// `partition auto` (None) or `partition 0.05`.
     Partition(Option<Expr>, Span),
     Samples(Expr, Span),
@@ -368,7 +369,7 @@ impl VerifyOption {
     pub fn span(&self) -> Span {
         match self {
             VerifyOption::Expect(_, s)
-            | VerifyOption::Method(_, s)
+            | VerifyOption::Method(_, _, s)
             | VerifyOption::Partition(_, s)
             | VerifyOption::Samples(_, s)
             | VerifyOption::TimeLimit(_, s)

@@ -844,7 +844,14 @@ impl Builder<'_> {
                     Rule::method_taylor => MethodSyntax::Taylor(self.optional_expr(&mut mk)?),
                     _ => MethodSyntax::Interval,
                 };
-                VerifyOption::Method(method, span)
+                let mut nets = Vec::new();
+                if let Some(f) = k.next() {
+                    let mut fk = Kids::of(f);
+                    while let Some(n) = fk.next() {
+                        nets.push(self.name_of(&n));
+                    }
+                }
+                VerifyOption::Method(method, nets, span)
             }
             Rule::partition => match k.next() {
                 Some(e) if e.as_rule() == Rule::expr => VerifyOption::Partition(Some(self.expr(e)?), span),
