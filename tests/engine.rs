@@ -536,6 +536,16 @@ fn window() -> Spec {
     }
 }
 
+/// `nonlinear_mixed.hnn`: the control of `nonlinear.hnn` from two networks, each with its
+/// own method (0.25 * (-x) + 0.5 * (-0.5 x) = -0.5 x).
+fn nonlinear_mixed() -> Spec {
+    let (one, half) = (Net::load("neg_gain_1.json"), Net::load("neg_gain_half.json"));
+    let mut spec = nonlinear();
+    spec.file = "nonlinear_mixed.hnn";
+    spec.model.control = Box::new(move |_, x, _| vec![sat(0.25 * one.at(x[0]) + 0.5 * half.at(x[0]), -10.0, 10.0)]);
+    spec
+}
+
 fn nonlinear() -> Spec {
     let gain = Net::load("neg_gain_half.json");
     Spec {
@@ -880,6 +890,18 @@ fn linear_relu_safe() {
 #[test]
 fn hier_gap_safe() {
     run(hier_gap());
+}
+
+/// Mixed methods (behavior network by Bernstein, motion networks by Taylor models and by
+/// interval propagation): the flowpipes still hold every simulated trajectory.
+#[test]
+fn hier_gap_mixed_methods_safe() {
+    run(Spec { file: "hier_gap_mixed.hnn", ..hier_gap() });
+}
+
+#[test]
+fn nonlinear_mixed_methods_safe() {
+    run(nonlinear_mixed());
 }
 
 #[test]

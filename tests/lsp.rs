@@ -166,3 +166,37 @@ fn diagnostics_hover_definition_symbols_shutdown() {
     assert_eq!(status, Some(0));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn method_for_names_lead_to_their_networks() {
+    let dir = std::env::temp_dir().join(format!("hnnc-lsp-method-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(dir.join("nets"));
+    std::fs::write(dir.join("nets/k.json"), common::json_net(2, 1)).unwrap_or_default();
+    let spec = dir.join("cart.hnn");
+    let uri = uri_of(&spec);
+    let verify_line = "verify P on S { method interval for k }";
+    let text = format!(
+        "import std.vehicles\nnetwork k = \"nets/k.json\"\nplanner P for DoubleIntegrator {{ every 0.1 s; a = k(x, v) }}\n\
+         scenario S for DoubleIntegrator {{ initial {{ x in [0, 1]; v = 0 }}; unsafe far {{ x >= 10 }}; horizon 1 s }}\n\
+         {verify_line}\n"
+    );
+    let mut c = Client::start();
+    c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
+    c.notify("initialized", json!({}));
+    c.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": uri, "languageId": "hnn", "version": 1, "text": text}}),
+    );
+    assert!(c.diagnostics(&uri).is_empty());
+    let col = verify_line.find("for k").map_or(0, |i| i + "for ".len());
+    let def = c.request(
+        "textDocument/definition",
+        json!({"textDocument": {"uri": uri}, "position": {"line": 4, "character": col}}),
+    );
+    assert_eq!(def["result"]["range"]["start"], json!({"line": 1, "character": 8}), "{def}");
+    let shutdown = c.request("shutdown", Value::Null);
+    assert!(shutdown.get("error").is_none(), "{shutdown}");
+    c.notify("exit", Value::Null);
+    let _ = c.child.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+}

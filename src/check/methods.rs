@@ -95,11 +95,11 @@ impl Checker<'_> {
     pub(super) fn network_for_method(&mut self, file: FileId, name: &Name) -> Option<usize> {
         let nets = self.global_names(|g| matches!(g, Global::Network(_)));
         let listed = if nets.is_empty() {
-            "no network is declared".to_string()
+            "`method ... for` names networks, and none is declared".to_string()
         } else {
             let shown: Vec<String> = nets.iter().take(12).map(|n| format!("`{n}`")).collect();
             let more = if nets.len() > shown.len() { ", ..." } else { "" };
-            format!("the networks are {}{more}", shown.join(", "))
+            format!("declared networks: {}{more}", shown.join(", "))
         };
         let d = match self.globals.get(&name.text).copied() {
             Some(Global::Network(i)) => return Some(i),
@@ -118,7 +118,7 @@ impl Checker<'_> {
                 }
             }
         };
-        self.push(d.hint(format!("`method ... for` names networks: {listed}")));
+        self.push(d.hint(listed));
         None
     }
 }

@@ -393,6 +393,14 @@ impl Index {
                 self.link(file, &v.planner, p);
                 let s = self.global(&v.scenario.text);
                 self.link(file, &v.scenario, s);
+                for o in &v.options {
+                    if let ast::VerifyOption::Method(_, nets, _) = o {
+                        for n in nets {
+                            let d = self.global(&n.text);
+                            self.link(file, n, d);
+                        }
+                    }
+                }
             }
             Item::Train(t) => {
                 for n in [&t.target, &t.expert, &t.scenario] {
