@@ -5,11 +5,12 @@
 //! counterexamples must be real, and `hnnc::sim` must agree with the independent
 //! simulator; every plan is also compared with the source it was generated from.
 //!
-//! The fixed-seed run: 64 specs, 101 verify blocks (62 SAFE, 34 UNSAFE, 5 UNKNOWN), 20,200
-//! independent trajectories (4,848 also replayed by `hnnc::sim`), plus 120 boundary specs
-//! (`tests/differential/boundary.rs`): the whole `cargo test --release --test differential`
-//! takes 55 to 80 s of wall time on the 2 shared cores (load average 3 to 4.5), about 60 s
-//! of CPU, 30 to 40 s of it in the engine. `HNNC_DIFF_SPECS=N` runs another count;
+//! The fixed-seed run: 64 specs, 101 verify blocks (61 SAFE, 34 UNSAFE, 6 UNKNOWN; 34 of
+//! them give some networks a method of their own), 20,200 independent trajectories (4,848
+//! also replayed by `hnnc::sim`), plus 120 boundary specs (`tests/differential/boundary.rs`):
+//! the whole `cargo test --release --test differential` takes 55 to 100 s of wall time on
+//! the 2 shared cores (load average 3 to 4.5), about 60 s of CPU, 30 to 50 s of it in the
+//! engine. `HNNC_DIFF_SPECS=N` runs another count;
 //! `cargo bench --bench differential` runs any seed and many more specs.
 //!
 //! Every saved case (`tests/differential/cases/`, minimised from harness findings) must
@@ -90,6 +91,28 @@ fn engine_agrees_with_independent_simulation() {
         total.engine_s
     );
     assert!(total.findings.is_empty(), "{} findings (see above)", total.findings.len() + total.more);
+}
+
+/// The CI run exercises `method M for NAMES`: some of its blocks give networks methods of
+/// their own (of every kind), so mixed methods meet the independent simulation there.
+#[test]
+fn ci_blocks_give_some_networks_a_method_of_their_own() {
+    let root = std::env::temp_dir().join(format!("hnnc-differential-methods-{}", std::process::id()));
+    let mut kinds = std::collections::BTreeSet::new();
+    let mut blocks = 0;
+    for i in 0..SPECS {
+        let seed = SEED * 1_000_003 + i;
+        let Ok((_, plans)) = run::prepare(seed, &root.join(format!("seed-{seed}"))) else { continue };
+        for p in &plans {
+            let own: Vec<_> = p.networks.iter().filter_map(|n| n.method).collect();
+            blocks += usize::from(!own.is_empty());
+            kinds.extend(own.iter().map(|m| format!("{m:?}").split([' ', '{']).next().unwrap_or("").to_string()));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+    eprintln!("{blocks} blocks with a network method of its own: {kinds:?}");
+    assert!(blocks >= 10, "only {blocks} blocks of the CI run name a network in `method ... for`");
+    assert_eq!(kinds.len(), 3, "{kinds:?}");
 }
 
 /// Boundary cases: a decimal rate, start, period or jump puts the exact extreme on the

@@ -11,7 +11,7 @@ use super::net::Net;
 use super::rng::Rng;
 use super::run::Finding;
 use super::sim::{Side, Sim, excess, side};
-use hnnc::check::model::{BehaviorSource, Control, Expr, Range, Selection, Trigger};
+use hnnc::check::model::{BehaviorSource, Control, Expr, Method, Range, Selection, Trigger};
 use hnnc::plan::ReachPlan;
 
 /// Random points per compared expression.
@@ -261,6 +261,24 @@ fn block(cx: &mut Ctx<'_>, v: &super::generate::Verify) {
     };
     if plan.controller.trigger != expect_trigger {
         cx.fail(format!("trigger {:?} in the plan, {expect_trigger:?} in the source", plan.controller.trigger));
+    }
+    // Methods of their own: `method M for a, b` names each network once.
+    let own: Vec<(&str, &str)> = v
+        .options
+        .iter()
+        .filter_map(|o| o.strip_prefix("method ")?.split_once(" for "))
+        .flat_map(|(m, names)| names.split(", ").map(move |n| (n, m)))
+        .collect();
+    for n in &plan.networks {
+        let want = own.iter().find(|(name, _)| *name == n.name).map(|(_, m)| m.to_string());
+        let got = n.method.map(|m| match m {
+            Method::Interval => "interval".to_string(),
+            Method::Bernstein { degree } => format!("bernstein(degree {degree})"),
+            Method::Taylor { order } => format!("taylor(order {order})"),
+        });
+        if got != want {
+            cx.fail(format!("network `{}`: method {got:?} in the plan, {want:?} in the source", n.name));
+        }
     }
     match (&p.body, &plan.controller.control) {
         (Body::Single(law), Control::Single { assign, reset }) => cx.law("the planner", assign, reset, law),

@@ -816,6 +816,23 @@ impl Draft {
             2 => options.push(format!("method bernstein(degree {})", 2 + r.below(2))),
             _ => {}
         }
+        // A method of its own for some of the planner's networks, drawn from a generator of
+        // its own so that every other draw (and so the rest of the spec) stays as it was.
+        let mut own = Rng::new(self.seed ^ 0x6d65_7468 ^ ((p as u64) << 8 | s as u64));
+        let nets = self.planner_nets(p);
+        if !nets.is_empty() && own.chance(0.35) {
+            let mut named = vec![own.pick(&nets).clone()];
+            let other = own.pick(&nets).clone();
+            if !named.contains(&other) {
+                named.push(other);
+            }
+            let m = match own.below(3) {
+                0 => "interval".to_string(),
+                1 => format!("taylor(order {})", 2 + own.below(3)),
+                _ => format!("bernstein(degree {})", 2 + own.below(2)),
+            };
+            options.push(format!("method {m} for {}", named.join(", ")));
+        }
         if r.chance(0.15) {
             options.push(format!("partition {}", r.pick(&["0.5", "0.25", "auto"])));
         }
@@ -832,6 +849,33 @@ impl Draft {
             None
         };
         Verify { planner: p, scenario: s, options, trigger, expect: None }
+    }
+
+    /// The networks planner `p` calls, in the order of `nets`.
+    fn planner_nets(&self, p: usize) -> Vec<String> {
+        let mut texts: Vec<String> = Vec::new();
+        match &self.planners[p].body {
+            Body::Single(assigns) => texts.extend(assigns.iter().map(|(_, e)| super::expr::text(e))),
+            Body::Hier { source, select, modes } => {
+                match source {
+                    Source::Net(n, _) => texts.push(format!("{n}(")),
+                    Source::Switch(nets, _, _) => texts.extend(nets.iter().map(|n| format!("{n}("))),
+                    Source::Rule(_) | Source::Bare => {}
+                }
+                if let Select::Rules(rules) = select {
+                    texts.extend(rules.iter().filter_map(|(_, c)| c.as_ref().map(super::expr::cond_text)));
+                }
+                for (_, assigns) in modes {
+                    texts.extend(assigns.iter().map(|(_, e)| super::expr::text(e)));
+                }
+            }
+        }
+        // A call prints as `name(`, and `n1(` never occurs inside `n11(`.
+        self.nets
+            .iter()
+            .map(|(n, _)| n.clone())
+            .filter(|n| texts.iter().any(|t| t.contains(&format!("{n}("))))
+            .collect()
     }
 
     fn trigger_text(&self, t: &Trigger) -> String {

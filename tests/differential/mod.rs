@@ -27,6 +27,7 @@
 //!   closed, a parameter in a bound), goals, reach obligations, windows and expected windows,
 //!   all placed from a probe simulation of the draft so that verdicts mix;
 //! - verify blocks: 1-3 per spec, `samples`, `method interval / taylor(order n)`,
+//!   `method M for n1, n2` (a method of their own for some of the planner's networks),
 //!   `partition`, `time limit`, `trigger` overrides, `expect`.
 
 #![allow(dead_code)]
