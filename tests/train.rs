@@ -243,3 +243,86 @@ fn the_case_study_networks_regenerate_bit_for_bit() {
         }
     }
 }
+
+/// The behavior network learns the expert's rules at every control step, not only where
+/// the expert's trigger fires: with `trigger once` the expert holds `push` from its start
+/// (x < -0.5) through x > 0.5, yet the rows of the states past x = -0.5 are labelled as its
+/// rules decide there (brake, then push again past 0.5); a re-triggered planner calls the
+/// network on such states. `Other` starts in brake, so that its network has data.
+const HELD: &str = r#"import std.vehicles
+
+network mu = "nets/mu.json"
+network k_push = "nets/push.json"
+network k_brake = "nets/brake.json"
+
+planner Expert for DoubleIntegrator {
+    every 0.1 s
+    behavior rule(x, v) {
+        push  if x < -0.5 or x > 0.5
+        brake otherwise
+    }
+    trigger once
+    mode push  { a = 1 }
+    mode brake { a = clamp(-1 * x - 1.5 * v, -1, 1) }
+}
+
+planner Learned for DoubleIntegrator {
+    every 0.1 s
+    behavior mu(x, v) {
+        push  if mu < 0
+        brake otherwise
+    }
+    trigger once
+    mode push  { a = 0.5 * k_push(x, v) }
+    mode brake { a = k_brake(x, v) }
+}
+
+scenario Start for DoubleIntegrator {
+    initial { x in [-1, -0.6]; v in [0, 0.5] }
+    horizon 2 s
+}
+
+scenario Other for DoubleIntegrator {
+    initial { x in [-0.4, 0.4]; v in [-0.2, 0.2] }
+    horizon 2 s
+}
+
+train Learned from Expert on Start, Other {
+    hidden [12, 12] tanh
+    output tanh
+    samples 100
+    seed 1
+    epochs 60
+}
+"#;
+
+#[test]
+fn behavior_rows_at_every_step_several_scenarios_and_the_seed_flag() {
+    let dir = temp_dir("held");
+    std::fs::write(dir.join("spec.hnn"), HELD).unwrap();
+    let out = hnnc(&["train", "spec.hnn"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    // 100 trajectories from each of the two scenarios.
+    assert!(err.contains("on Start, Other (seed 1): 200 trajectories"), "{err}");
+    let mu = read(&dir.join("nets/mu.json"));
+    // Start's trajectories hold push from x < -0.5 to x > 1 (x(2 s) >= 1): the states
+    // past 0.5, which only they visit, are labelled push by the rules at those steps.
+    assert!(mu.eval(&[-0.9, 0.1])[0] < 0.0, "push at the start");
+    assert!(mu.eval(&[0.0, 0.0])[0] > 0.0, "brake in the middle");
+    assert!(mu.eval(&[1.5, 2.0])[0] < 0.0, "push past x = 0.5 (rules decide at every step)");
+    let seed1 = std::fs::read(dir.join("nets/mu.json")).unwrap();
+    // `--seed` replaces the train item's seed, recorded in the file's provenance.
+    let out = hnnc(&["train", "spec.hnn", "--seed", "7"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success() && err.contains("(seed 7)"), "{err}");
+    let seed7 = std::fs::read(dir.join("nets/mu.json")).unwrap();
+    assert_ne!(seed1, seed7, "another seed gives other weights");
+    let meta: serde_json::Value = serde_json::from_slice(&seed7).unwrap();
+    assert_eq!(meta["meta"]["seed"], 7);
+    // An unknown training scenario is a spec error.
+    std::fs::write(dir.join("bad.hnn"), HELD.replace("on Start, Other", "on Start, Missing")).unwrap();
+    let out = hnnc(&["train", "bad.hnn"], &dir);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("Missing"));
+}
