@@ -207,7 +207,11 @@ fn run_file(path: &Path, rows: &mut Vec<Row>) {
                 note: shorten(&e, 200),
             },
             Ok(nets) => {
-                let r = engine::verify(&plan, &nets, Options { time_limit_s: Some(TIME_LIMIT_S), progress: None });
+                let r = engine::verify(
+                    &plan,
+                    &nets,
+                    Options { time_limit_s: Some(TIME_LIMIT_S), progress: None, flowpipe_always: false },
+                );
                 let time_s = start.elapsed().as_secs_f64();
                 let note = match (&r.verdict, &r.unknown) {
                     (Verdict::Safe, _) => String::new(),

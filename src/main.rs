@@ -62,6 +62,10 @@ enum Command {
         /// the first state).
         #[arg(long, value_name = "X,Y", requires = "plot")]
         axes: Option<String>,
+        /// After a counterexample, still compute the reach sets (to the horizon or the time
+        /// limit) for the report's flowpipe and the figure; the verdict stays UNSAFE.
+        #[arg(long = "flowpipe-always")]
+        flowpipe_always: bool,
     },
     /// Run every verify block of every .hnn under the paths (default `specs`) and compare
     /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
@@ -124,8 +128,9 @@ fn main() -> ExitCode {
         Command::Simulate { spec, samples, seed, only, out } => {
             hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
         }
-        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes } => {
-            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet, plot, axes };
+        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes, flowpipe_always } => {
+            let args =
+                driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet, plot, axes, flowpipe_always };
             driver::verify(&spec, &args)
         }
         Command::Test { paths, jobs, time_limit } => {

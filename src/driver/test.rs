@@ -91,9 +91,10 @@ pub fn test(paths: &[PathBuf], args: &VerifyArgs) -> ExitCode {
                 failed += 1;
             }
             Ok(blocks) => {
-                for (_, b) in blocks {
+                for (plan, b) in blocks {
                     let what = format!("{name}: {} on {}", b.planner, b.scenario);
-                    let got = format!("{} in {:.2} s, {} cells", b.verdict.to_uppercase(), b.wall_s, b.stats.cells);
+                    let answer = crate::report::answer_text(&plan, &b);
+                    let got = format!("{answer} in {:.2} s, {} cells", b.wall_s, b.stats.cells);
                     let expect = b.expect.clone().unwrap_or_default();
                     match b.met {
                         Some(true) => {

@@ -1,11 +1,12 @@
 //! `hnnc verify`: check, plan, run the engine on every selected block, print the table,
-//! write the report. Exit codes (architecture.md): 0 every block SAFE, 1 some block
-//! UNSAFE, 3 some block UNKNOWN and none UNSAFE, 2 the spec has errors.
+//! write the report. Exit codes (architecture.md): 0 every block SAFE (a window query:
+//! its window found), 1 some block UNSAFE, 3 some block UNKNOWN (a window query: NO
+//! WINDOW) and none UNSAFE, 2 the spec has errors.
 
 use super::{EXIT_SPEC_ERRORS, Format, print_diagnostics, run_check};
 use crate::engine::{self, Progress, Verdict};
 use crate::plan::ReachPlan;
-use crate::report::{self, BlockReport, Report};
+use crate::report::{self, BlockReport, Report, num};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -28,6 +29,8 @@ pub struct VerifyArgs {
     pub plot: Option<PathBuf>,
     /// The figure's axes, `X,Y` (states or `t`); default time and the first state.
     pub axes: Option<String>,
+    /// After a counterexample, compute the reach sets anyway (`engine::Options`).
+    pub flowpipe_always: bool,
 }
 
 /// Trajectories sampled for each figure (seed 0, the first ones kept).
@@ -82,7 +85,11 @@ pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPla
             if !args.quiet && std::io::stderr().is_terminal() {
                 s.spawn(|| show_progress(plan, &progress, &done));
             }
-            let opts = engine::Options { time_limit_s: args.time_limit_s, progress: Some(&progress) };
+            let opts = engine::Options {
+                time_limit_s: args.time_limit_s,
+                progress: Some(&progress),
+                flowpipe_always: args.flowpipe_always,
+            };
             let r = pool.install(|| engine::verify(plan, &nets, opts));
             done.store(true, Ordering::Relaxed);
             r
@@ -107,24 +114,27 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
     {
         return fail(m);
     }
-    let blocks: Vec<BlockReport> = run.into_iter().map(|(_, r)| r).collect();
-    if blocks.is_empty() {
+    if run.is_empty() {
         return fail(format!("`{}` has no verify block", spec.display()));
     }
-    print!("{}", report::table(&blocks));
-    for b in &blocks {
-        println!("{} on {}: {}", b.planner, b.scenario, b.reason);
+    print!("{}", report::table(&run));
+    for (plan, b) in &run {
+        println!("{} on {}: {}: {}", b.planner, b.scenario, report::answer_text(plan, b), b.reason);
         if let Some(c) = &b.counterexample {
-            println!("  counterexample: initial {:?}, violates `{}` at t = {} s", c.initial, c.unsafe_set, c.at);
-        }
-        if let Some(w) = &b.window {
-            let list: Vec<String> = b.windows.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect();
             println!(
-                "  safe windows of `{w}`: {}",
-                if list.is_empty() { "none certified".into() } else { list.join(", ") }
+                "  counterexample: initial {}, violates `{}` at t = {} s",
+                num::values(&c.initial),
+                c.unsafe_set,
+                num::value(c.at)
             );
         }
+        if let Some(w) = &b.window {
+            // Certified windows print rounded inward: no more than the proof.
+            let list = if b.windows.is_empty() { "none certified".into() } else { num::inward_list(&b.windows) };
+            println!("  safe windows of `{w}`: {list}");
+        }
     }
+    let blocks: Vec<BlockReport> = run.into_iter().map(|(_, r)| r).collect();
     let any = |v: &str| blocks.iter().any(|b| b.verdict == v);
     let code = if any(&Verdict::Unsafe.to_string()) {
         EXIT_UNSAFE

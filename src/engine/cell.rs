@@ -243,7 +243,7 @@ struct StepStart<'a> {
 fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: Track) -> Result<Live, StepError> {
     let x = from.x;
     let (inputs, x0) = control_inputs(ctx, from.eval, x, m).map_err(|w| (w, x.to_vec()))?;
-    let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(e.to_string()), x.to_vec()))?;
+    let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(super::flow_words(&e)), x.to_vec()))?;
     let mut branch = from.branch.to_vec();
     if let Some(m) = m
         && branch.last() != Some(&m)

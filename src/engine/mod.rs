@@ -24,7 +24,10 @@ use crate::nn::Network;
 use crate::nn::bounds::Method;
 use crate::numeric::{self, FlowSettings, Interval};
 use crate::plan::ReachPlan;
+// Human text rounds its numbers (`report::num`); the JSON keeps them exact.
+use crate::report::num;
 use crate::sim::{Budget, Counterexample, Loop, Proof, Search, falsify_loop};
+use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
@@ -75,14 +78,14 @@ impl fmt::Display for Why {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Why::UnsafeMet { set, time } => {
-                write!(f, "the enclosure may meet unsafe set `{set}` during t in [{}, {}] s", time.lo(), time.hi())
+                write!(f, "the enclosure may meet unsafe set `{set}` {}", num::during(time.lo(), time.hi()))
             }
             Why::WindowMet { window, lo, hi, time } => write!(
                 f,
-                "the enclosure may meet the avoided set of window `{window}` with its state in [{lo}, {hi}] \
-                 during t in [{}, {}] s, so the expected window cannot be certified",
-                time.lo(),
-                time.hi()
+                "the enclosure may meet the avoided set of window `{window}` with its state in {} {}, \
+                 so the expected window cannot be certified",
+                num::outward(*lo, *hi),
+                num::during(time.lo(), time.hi())
             ),
             Why::ReachNotProven { set } => write!(f, "the enclosure is not provably inside reach target `{set}`"),
             Why::Flow(e) => write!(f, "the flowpipe failed: {e}"),
@@ -92,6 +95,21 @@ impl fmt::Display for Why {
             Why::TimeLimit => write!(f, "the time limit was reached"),
             Why::Budget(e) => write!(f, "a limit of the analysis was reached: {e}"),
         }
+    }
+}
+
+/// The integrator's error in words, its times rounded (`numeric` prints every digit).
+pub fn flow_words(e: &numeric::FlowError) -> String {
+    match e {
+        numeric::FlowError::TooManySegments { at, limit } => {
+            format!("more than {limit} sub-steps needed (stopped at t = {} s into the step)", num::value(*at))
+        }
+        numeric::FlowError::NotVerified { at, step } => format!(
+            "remainder not verified at t = {} s into the step with sub-step {} s",
+            num::value(*at),
+            num::value(*step)
+        ),
+        other => other.to_string(),
     }
 }
 
@@ -116,6 +134,10 @@ pub struct Options<'a> {
     /// Wall-clock limit (overrides the block's `time limit`).
     pub time_limit_s: Option<f64>,
     pub progress: Option<&'a Progress>,
+    /// After a counterexample, compute the reach sets anyway (to the horizon or the time
+    /// limit) so the report holds the over-approximation next to it; the counterexample
+    /// still decides (`--flowpipe-always`, [`flowpipe_through`]).
+    pub flowpipe_always: bool,
 }
 
 /// A set every enclosure must avoid: an unsafe set, or the avoided set of the expected
@@ -264,6 +286,10 @@ pub struct BlockResult {
     /// A simulated violation that the validated replay could not confirm, and why (never
     /// a verdict; reported with UNKNOWN, and with SAFE it shows the simulation was wrong).
     pub candidate: Option<(Counterexample, String)>,
+    /// With [`Options::flowpipe_always`]: where the reach sets computed after the
+    /// counterexample stopped short of the horizon (the flowpipe then holds the steps
+    /// before `step`), and why.
+    pub flowpipe_stopped: Option<Unknown>,
     pub tuning: Tuning,
 }
 
@@ -318,6 +344,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         window_sampled: vec![Vec::new(); plan.setup.windows.len()],
         unknown: None,
         candidate: None,
+        flowpipe_stopped: None,
         tuning,
     };
 
@@ -385,21 +412,6 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     };
     // Local-search iterations, scaled down like the default samples for long horizons.
     let steps = |n: usize| (n as u64 * default_samples(plan.setup.horizon_steps) / DEFAULT_SAMPLES).max(4) as usize;
-    if let Some(c) = search(&whole, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
-        unsafe_with(&mut result, c, &format!("found by sampling {samples} initial states"));
-        return result;
-    }
-    let take_candidate = |result: &mut BlockResult| {
-        result.candidate = unconfirmed.lock().ok().and_then(|mut u| u.take());
-    };
-    if let Err(why) = flow {
-        result.reason = why.to_string();
-        take_candidate(&mut result);
-        return result;
-    }
-    let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
-        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: steps(40), seed: 1, deadline })
-    };
     let counts: Vec<usize> = match plan.settings.partition {
         Partition::Auto => vec![1; whole.len()],
         Partition::Fixed { width } => {
@@ -407,46 +419,47 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             whole.iter().map(|b| if cell::splittable(*b) { n.max(1) } else { 1 }).collect()
         }
     };
-    let run = partition::run(
-        &ctx,
-        &whole,
-        &counts,
-        partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS },
-        &falsify_cell,
-    );
+    let limits = partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS };
+    // A counterexample decides the block; with `flowpipe_always` the reach sets are still
+    // computed, through the unsafe sets, for the report.
+    let settle = |result: &mut BlockResult, c: Counterexample, how: &str| {
+        unsafe_with(result, c, how);
+        if opts.flowpipe_always && flow.is_ok() {
+            flowpipe_through(&ctx, ns, (&whole, &counts), limits, result);
+        }
+    };
+    if let Some(c) = search(&whole, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
+        settle(&mut result, c, &format!("found by sampling {samples} initial states"));
+        return result;
+    }
+    let take_candidate = |result: &mut BlockResult| {
+        result.candidate = unconfirmed.lock().ok().and_then(|mut u| u.take());
+    };
+    if let Err(why) = &flow {
+        result.reason = why.to_string();
+        take_candidate(&mut result);
+        return result;
+    }
+    let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
+        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: steps(40), seed: 1, deadline })
+    };
+    let run = partition::run(&ctx, &whole, &counts, limits, &falsify_cell);
     result.stats = run.stats;
     result.tuning.rounds = run.rounds.clone();
-    result.flowpipe = run
-        .flowpipe
-        .iter()
-        .map(|((branch, step), b)| Entry {
-            branch: branch.clone(),
-            step: *step,
-            t: ctx.step_span(*step),
-            bounds: b.iter().take(ns).copied().collect(),
-        })
-        .collect();
-    result.flowpipe.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));
+    result.flowpipe = entries(&ctx, &run.flowpipe, ns, usize::MAX);
 
     if let Some(c) = run.found {
-        unsafe_with(&mut result, c, "found from the initial states of a cell whose enclosure kept meeting it");
+        settle(&mut result, c, "found from the initial states of a cell whose enclosure kept meeting it");
         return result;
     }
     if let Some(stuck) = run.stuck {
         let f = &stuck.failure;
-        let stopped = match &f.why {
-            Why::TimeLimit => "the time limit was reached".to_string(),
-            Why::Unsupported(_) => "refinement cannot help".to_string(),
-            Why::Budget(e) => e.clone(),
-            _ if stuck.cell.depth >= MAX_DEPTH => format!("the cell was bisected {MAX_DEPTH} times (minimum width)"),
-            _ if run.stats.cells + 2 > MAX_CELLS => format!("the budget of {MAX_CELLS} cell runs is spent"),
-            _ => "the cell cannot be split further (its failing state is a point)".to_string(),
-        };
+        let stopped = stopped_words(&stuck, run.stats);
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
         if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. }) {
             let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: steps(60), seed: 1, deadline };
             if let Some(c) = search(&stuck.cell.origin, budget) {
-                unsafe_with(&mut result, c, "found from the initial states of the cell whose enclosure met it");
+                settle(&mut result, c, "found from the initial states of the cell whose enclosure met it");
                 return result;
             }
         }
@@ -458,18 +471,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             result.reason += &format!(
                 "; a simulated trajectory {} at t = {} s was not confirmed by the validated replay: {why}",
                 violation_words(plan, &c.unsafe_set),
-                c.at
+                num::value(c.at)
             );
         }
-        result.unknown = Some(Unknown {
-            step: f.step,
-            time: f.time,
-            branch: f.branch.clone(),
-            cell: stuck.cell.bounds.iter().take(ns).copied().collect(),
-            params: stuck.cell.bounds.iter().skip(ns).copied().collect(),
-            why: f.why.clone(),
-            stopped,
-        });
+        result.unknown = Some(unknown_of(&stuck, ns, stopped));
         return result;
     }
 
@@ -490,28 +495,125 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     for ((w, found), hits) in plan.setup.windows.iter().zip(&result.windows).zip(&result.window_sampled) {
         let state = &plan.system.states[w.state].name;
         let range = w.range.outer();
-        let list = |v: &[[f64; 2]]| v.iter().map(|x| format!("[{}, {}]", x[0], x[1])).collect::<Vec<_>>().join(", ");
         claims.push(if found.is_empty() {
             format!(
-                "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in [{}, {}]; \
+                "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in {}; \
                  {WINDOW_SAMPLES} sampled trajectories meet it at {state} in {}",
                 w.name,
-                range.lo,
-                range.hi,
-                if hits.is_empty() { "no sampled point".to_string() } else { list(hits) }
+                num::outward(range.lo, range.hi),
+                if hits.is_empty() { "no sampled point".to_string() } else { num::outward_list(hits) }
             )
         } else {
-            format!("window `{}`: safe for {state} in {}", w.name, list(found))
+            // Certified intervals print rounded inward: the text claims no more than the proof.
+            format!("window `{}`: safe for {state} in {}", w.name, num::inward_list(found))
         });
     }
     if let Some((c, why)) = &result.candidate {
         claims.push(format!(
             "the simulated violation of `{}` at t = {} s is no counterexample (validated replay: {why})",
-            c.unsafe_set, c.at
+            c.unsafe_set,
+            num::value(c.at)
         ));
     }
     result.reason = claims.join("; ");
     result
+}
+
+/// The flowpipe entries of a partition run, sorted by step and branch, for the steps
+/// before `until` (over the plan's states, not its parameters).
+fn entries(ctx: &Ctx<'_>, boxes: &BTreeMap<(Vec<usize>, usize), Vec<Interval>>, ns: usize, until: usize) -> Vec<Entry> {
+    let mut out: Vec<Entry> = boxes
+        .iter()
+        .filter(|((_, step), _)| *step < until)
+        .map(|((branch, step), b)| Entry {
+            branch: branch.clone(),
+            step: *step,
+            t: ctx.step_span(*step),
+            bounds: b.iter().take(ns).copied().collect(),
+        })
+        .collect();
+    out.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));
+    out
+}
+
+/// Why refinement stopped at a stuck cell.
+fn stopped_words(stuck: &partition::Stuck, stats: Stats) -> String {
+    match &stuck.failure.why {
+        Why::TimeLimit => "the time limit was reached".to_string(),
+        Why::Unsupported(_) => "refinement cannot help".to_string(),
+        Why::Budget(e) => e.clone(),
+        _ if stuck.cell.depth >= MAX_DEPTH => format!("the cell was bisected {MAX_DEPTH} times (minimum width)"),
+        _ if stats.cells + 2 > MAX_CELLS => format!("the budget of {MAX_CELLS} cell runs is spent"),
+        _ => "the cell cannot be split further (its failing state is a point)".to_string(),
+    }
+}
+
+/// Where and why the analysis stopped at a stuck cell.
+fn unknown_of(stuck: &partition::Stuck, ns: usize, stopped: String) -> Unknown {
+    let f = &stuck.failure;
+    Unknown {
+        step: f.step,
+        time: f.time,
+        branch: f.branch.clone(),
+        cell: stuck.cell.bounds.iter().take(ns).copied().collect(),
+        params: stuck.cell.bounds.iter().skip(ns).copied().collect(),
+        why: f.why.clone(),
+        stopped,
+    }
+}
+
+/// `flowpipe_always`: the reach sets of an UNSAFE block, computed after its counterexample
+/// with no set checked (no unsafe set, window or reach obligation is a target: the
+/// counterexample decides), so cells that meet an unsafe set go on through it. The
+/// enclosures are the engine's usual ones, so the flowpipe keeps its guarantee. When a cell
+/// fails anyway (the integrator, the time limit, ...) the run stops there: the flowpipe
+/// keeps only the steps before the failing group's, which every cell has covered, and
+/// `flowpipe_stopped` says where and why.
+fn flowpipe_through(
+    ctx: &Ctx<'_>,
+    ns: usize,
+    (whole, counts): (&[Interval], &[usize]),
+    limits: partition::Limits,
+    result: &mut BlockResult,
+) {
+    let mut unchecked = ctx.plan.clone();
+    unchecked.setup.reach.clear();
+    let open = Ctx {
+        plan: &unchecked,
+        targets: Vec::new(),
+        nets: ctx.nets,
+        method: ctx.method,
+        flow: ctx.flow.clone(),
+        params: ctx.params.clone(),
+        period: ctx.period,
+        settings: ctx.settings.clone(),
+        order: ctx.order,
+        deadline: ctx.deadline,
+        progress: ctx.progress,
+    };
+    // Nothing is checked, so no cell asks for falsification.
+    let run = partition::run(&open, whole, counts, limits, &|_| None);
+    result.stats.cells += run.stats.cells;
+    result.stats.splits += run.stats.splits;
+    result.tuning.rounds.extend(run.rounds.iter().cloned());
+    let horizon = ctx.plan.setup.horizon_steps;
+    match &run.stuck {
+        None => {
+            result.flowpipe = entries(ctx, &run.flowpipe, ns, usize::MAX);
+            result.reason += &format!("; the reach sets over all {horizon} control steps are in the flowpipe");
+        }
+        Some(stuck) => {
+            let until = stuck.cell.step;
+            result.flowpipe = entries(ctx, &run.flowpipe, ns, until);
+            let u = unknown_of(stuck, ns, stopped_words(stuck, run.stats));
+            let held = if until == 0 { "no step".to_string() } else { format!("steps 0 to {}", until - 1) };
+            result.reason += &format!(
+                "; the reach sets stopped at step {} ({}), the flowpipe holds {held} of {horizon}",
+                u.step, u.why
+            );
+            result.flowpipe_stopped = Some(u);
+        }
+    }
 }
 
 /// The falsification samples of a block without `samples`: [`DEFAULT_SAMPLES`], scaled
@@ -563,14 +665,16 @@ fn start_box(analysed: &ReachPlan, c: &Counterexample) -> Vec<Interval> {
 fn unsafe_reason(plan: &ReachPlan, c: &Counterexample, how: &str) -> String {
     match &c.proof {
         Some(p) => format!(
-            "a trajectory {} during t in [{}, {}] s, proved by the validated replay from the initial state {:?} \
-             (candidate {how})",
+            "a trajectory {} {}, proved by the validated replay from the initial state {} (candidate {how})",
             violation_words(plan, &p.set),
-            p.entry[0],
-            p.entry[1],
-            c.initial
+            num::during(p.entry[0], p.entry[1]),
+            num::values(&c.initial)
         ),
-        None => format!("a simulated trajectory {} at t = {} s ({how})", violation_words(plan, &c.unsafe_set), c.at),
+        None => format!(
+            "a simulated trajectory {} at t = {} s ({how})",
+            violation_words(plan, &c.unsafe_set),
+            num::value(c.at)
+        ),
     }
 }
 

@@ -61,13 +61,16 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
             return Err(format!(
                 "the validated trajectory may be inside goal `{}` at t = {} s, where it would end",
                 g.name,
-                t.mid()
+                crate::report::num::value(t.mid())
             ));
         }
         let eval = Eval::new(ctx.nets, ctx.method, &x, &ctx.params);
         let modes = step_modes(ctx, &eval, k, mode).map_err(|w| w.to_string())?;
         let [m] = modes.as_slice() else {
-            return Err(format!("the behavior layer's choice at t = {} s is not decided by the enclosure", t.mid()));
+            return Err(format!(
+                "the behavior layer's choice at t = {} s is not decided by the enclosure",
+                crate::report::num::value(t.mid())
+            ));
         };
         mode = *m;
         let (inputs, x0) = control_inputs(ctx, &eval, &x, mode).map_err(|w| w.to_string())?;
@@ -99,7 +102,7 @@ fn flow<'p>(
     let settings = FlowSettings { cutoff: 0.0, ..ctx.settings.clone() };
     let chunking = Chunking { max_chunks: MAX_CHUNKS, accuracy: CHUNK_ACCURACY };
     let fp = flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &settings, &chunking)
-        .map_err(|e| Why::Flow(e.to_string()).to_string())?;
+        .map_err(|e| Why::Flow(super::flow_words(&e)).to_string())?;
     for seg in &fp.segments {
         for u in &ctx.plan.setup.unsafe_sets {
             if box_may_meet(u, &seg.hull)

@@ -3,6 +3,8 @@
 
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
+pub mod answer;
+pub mod num;
 pub mod plot;
 
 use crate::check::model::Expectation;
@@ -89,6 +91,10 @@ pub struct BlockReport {
     pub planner: String,
     pub scenario: String,
     pub verdict: String,
+    /// What the block answers: the verdict, or for a window query `window` / `no window`
+    /// (unless the verdict is `unsafe`), see [`answer`].
+    #[serde(default)]
+    pub answer: String,
     /// The block's `expect` as written (`safe`, `window [80, 110]`, ...), or `null`.
     pub expect: Option<String>,
     /// Whether the result matches `expect` (`null` without one).
@@ -112,6 +118,10 @@ pub struct BlockReport {
     /// A simulated violation the validated replay could not confirm (omitted when none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub candidate: Option<CandidateReport>,
+    /// `--flowpipe-always`: where the reach sets computed after the counterexample stopped
+    /// short of the horizon (the flowpipe holds the steps before), omitted otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flowpipe_stopped: Option<UnknownReport>,
     pub tuning: TuningReport,
 }
 
@@ -132,14 +142,14 @@ pub fn expect_text(plan: &ReachPlan, e: &Expectation) -> String {
                 s += &format!(" {}", name(*window));
             }
             if let Some([a, b]) = holding {
-                s += &format!(" [{a}, {b}]");
+                s += &format!(" [{}, {}]", num::written(*a), num::written(*b));
             }
             s
         }
         Expectation::Window { window, lo, hi } if plan.setup.windows.len() > 1 => {
-            format!("window {} [{lo}, {hi}]", name(*window))
+            format!("window {} [{}, {}]", name(*window), num::written(*lo), num::written(*hi))
         }
-        Expectation::Window { lo, hi, .. } => format!("window [{lo}, {hi}]"),
+        Expectation::Window { lo, hi, .. } => format!("window [{}, {}]", num::written(*lo), num::written(*hi)),
     }
 }
 
@@ -160,6 +170,18 @@ pub fn met(e: &Expectation, r: &BlockResult) -> bool {
     }
 }
 
+fn unknown_report(plan: &ReachPlan, u: &crate::engine::Unknown) -> UnknownReport {
+    UnknownReport {
+        step: u.step,
+        t: pair(u.time),
+        branch: branch_names(plan, &u.branch),
+        cell: u.cell.iter().map(|b| pair(*b)).collect(),
+        params: u.params.iter().map(|b| pair(*b)).collect(),
+        why: u.why.to_string(),
+        stopped: u.stopped.clone(),
+    }
+}
+
 /// The report entry of one block.
 pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let names = |b: &[usize]| branch_names(plan, b);
@@ -171,13 +193,16 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     branches.sort();
     branches.dedup();
     let modes = mode_names(plan);
+    let (verdict, reason) = answer::verdict(plan, r);
+    let windows = r.windows.get(window).cloned().unwrap_or_default();
     BlockReport {
         planner: plan.planner.clone(),
         scenario: plan.scenario.clone(),
-        verdict: r.verdict.to_string(),
+        verdict: verdict.to_string(),
+        answer: answer::of(plan, &verdict.to_string(), &windows).word().to_string(),
         expect: plan.settings.expect.as_ref().map(|e| expect_text(plan, e)),
         met: plan.settings.expect.as_ref().map(|e| met(e, r)),
-        reason: r.reason.clone(),
+        reason,
         wall_s,
         stats: Stats {
             cells: r.stats.cells,
@@ -198,19 +223,12 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
             })
             .collect(),
         counterexample: r.counterexample.clone(),
-        windows: r.windows.get(window).cloned().unwrap_or_default(),
+        windows,
         window: plan.setup.windows.get(window).map(|w| w.name.clone()),
         window_sampled: r.window_sampled.get(window).cloned().unwrap_or_default(),
-        unknown: r.unknown.as_ref().map(|u| UnknownReport {
-            step: u.step,
-            t: pair(u.time),
-            branch: names(&u.branch),
-            cell: u.cell.iter().map(|b| pair(*b)).collect(),
-            params: u.params.iter().map(|b| pair(*b)).collect(),
-            why: u.why.to_string(),
-            stopped: u.stopped.clone(),
-        }),
+        unknown: r.unknown.as_ref().map(|u| unknown_report(plan, u)),
         candidate: r.candidate.as_ref().map(|(c, why)| CandidateReport { trajectory: c.clone(), why: why.clone() }),
+        flowpipe_stopped: r.flowpipe_stopped.as_ref().map(|u| unknown_report(plan, u)),
         tuning: TuningReport {
             method: r.tuning.method.clone(),
             order: r.tuning.order,
@@ -234,14 +252,20 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     }
 }
 
+/// A block's answer in human text: `SAFE`, `UNSAFE`, `UNKNOWN`, `WINDOW [74.7, 150]` or
+/// `NO WINDOW` (the table, the summaries, the figure's title).
+pub fn answer_text(plan: &ReachPlan, b: &BlockReport) -> String {
+    answer::of(plan, &b.verdict, &b.windows).text()
+}
+
 /// The text table: one row per block.
-pub fn table(blocks: &[BlockReport]) -> String {
+pub fn table(blocks: &[(ReachPlan, BlockReport)]) -> String {
     let rows: Vec<[String; 7]> = blocks
         .iter()
-        .map(|b| {
+        .map(|(plan, b)| {
             [
                 format!("{} on {}", b.planner, b.scenario),
-                b.verdict.to_uppercase(),
+                answer_text(plan, b),
                 b.expect.clone().unwrap_or_else(|| "-".into()),
                 match b.met {
                     Some(true) => "yes".into(),
@@ -254,7 +278,7 @@ pub fn table(blocks: &[BlockReport]) -> String {
             ]
         })
         .collect();
-    let head = ["block", "verdict", "expect", "met", "time", "cells", "splits"].map(String::from);
+    let head = ["block", "answer", "expect", "met", "time", "cells", "splits"].map(String::from);
     let mut width = head.clone().map(|h| h.len());
     for r in &rows {
         for (w, c) in width.iter_mut().zip(r) {

@@ -516,7 +516,7 @@ pub fn svg(
         (lo <= hi).then_some([lo, hi])
     };
 
-    let title = format!("{} on {}: {}", block.planner, block.scenario, block.verdict.to_uppercase());
+    let title = format!("{} on {}: {}", block.planner, block.scenario, super::answer_text(plan, block));
     let mut legend: Vec<(String, Key)> = Vec::new();
     let mut text = String::new();
     {

@@ -211,7 +211,11 @@ pub fn check_plans(plans: &[ReachPlan], seed: u64, cfg: &Config, out: &mut Outco
             }
         };
         let t0 = Instant::now();
-        let res = engine::verify(plan, &nets, engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None });
+        let res = engine::verify(
+            plan,
+            &nets,
+            engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, flowpipe_always: false },
+        );
         rep.out.engine_s += t0.elapsed().as_secs_f64();
         rep.out.blocks += 1;
         match res.verdict {
@@ -690,7 +694,11 @@ pub fn run_boundary(seed: u64, cfg: &Config) -> Outcome {
         let mut rep = Report { block: block_name(plan), out: &mut out, counts: Vec::new() };
         let Ok(nets) = hnnc::sim::load_networks(plan) else { continue };
         let t0 = Instant::now();
-        let res = engine::verify(plan, &nets, engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None });
+        let res = engine::verify(
+            plan,
+            &nets,
+            engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, flowpipe_always: false },
+        );
         rep.out.engine_s += t0.elapsed().as_secs_f64();
         rep.out.blocks += 1;
         match res.verdict {
