@@ -672,8 +672,10 @@ fn check_counterexample(spec: &Spec, result: &Value) {
     );
 }
 
-/// The SAFE checks: sampled trajectories (hnnc's and ours) lie in the flowpipe.
-fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
+/// The SAFE checks: sampled trajectories (hnnc's and ours) lie in the flowpipe. With
+/// `violating` (an UNSAFE spec run with `--flowpipe-always`) trajectories may enter unsafe
+/// sets, and must lie in the flowpipe all the same.
+fn check_containment(spec: &Spec, result: &Value, dir: &Path, violating: bool) {
     let file = spec.file;
     let m = &spec.model;
     let fp = Flowpipe::new(file, result, m);
@@ -688,7 +690,8 @@ fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
         "--out",
         &traj_path.display().to_string(),
     ]);
-    assert_eq!(out.status.code(), Some(0), "{file}: `hnnc simulate` of a SAFE spec\n{}", show(&out));
+    let code = if violating { 1 } else { 0 };
+    assert_eq!(out.status.code(), Some(code), "{file}: `hnnc simulate` (violations: {violating})\n{}", show(&out));
     let tj = read_json(&traj_path, file);
     let blocks = arr(&tj["blocks"], &format!("{file}: trajectory blocks"));
     assert_eq!(blocks.len(), 1, "{file}: expected one simulated block");
@@ -700,7 +703,11 @@ fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
     let mut checked = 0usize;
     for tr in trajs {
         let sample = &tr["sample"];
-        assert!(tr["violation"].is_null(), "{file}: sample {sample} violates a SAFE spec: {}", tr["violation"]);
+        assert!(
+            violating || tr["violation"].is_null(),
+            "{file}: sample {sample} violates a SAFE spec: {}",
+            tr["violation"]
+        );
         let init = vec_of(&tr["initial"], file);
         assert!(in_initial(m, &init), "{file}: sample {sample} initial {init:?} outside the initial set");
         let times = vec_of(&tr["times"], file);
@@ -718,13 +725,20 @@ fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
         // The independent simulation from the same initial state, between steps as well.
         let ours = simulate(m, &init, 0.0, None);
         assert!(
-            ours.first_unsafe.is_none(),
+            violating || ours.first_unsafe.is_none(),
             "{file}: the independent simulation from {init:?} meets {:?}: the spec's exact answer is wrong",
             ours.first_unsafe
         );
-        // Our loop is the spec's loop: the same states at the control steps.
-        assert_eq!(ours.at_steps.len(), times.len(), "{file}: sample {sample}: number of steps");
+        // Our loop is the spec's loop: the same states at the control steps (a violating
+        // sample ends at its violation, which is no control step).
+        let stopped = !tr["violation"].is_null();
+        if !stopped {
+            assert_eq!(ours.at_steps.len(), times.len(), "{file}: sample {sample}: number of steps");
+        }
         for (k, (a, b)) in ours.at_steps.iter().zip(states).enumerate() {
+            if stopped && (times[k] - k as f64 * m.period).abs() > BOX_TOL {
+                continue;
+            }
             let b = vec_of(b, file);
             for (ai, bi) in a.iter().zip(&b) {
                 assert!(
@@ -759,7 +773,10 @@ fn check_containment(spec: &Spec, result: &Value, dir: &Path) {
             })
             .collect();
         let ours = simulate(m, &init, 0.0, None);
-        assert!(ours.first_unsafe.is_none(), "{file}: the independent simulation from {init:?} meets an unsafe set");
+        assert!(
+            violating || ours.first_unsafe.is_none(),
+            "{file}: the independent simulation from {init:?} meets an unsafe set"
+        );
         for (t, x) in &ours.points {
             assert!(
                 fp.contains(*t, x),
@@ -814,8 +831,66 @@ fn run(spec: Spec) {
     if spec.verdict == "unsafe" {
         check_counterexample(&spec, result);
     } else {
-        check_containment(&spec, result, &dir);
+        check_containment(&spec, result, &dir, false);
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--flowpipe-always` on an UNSAFE spec found by falsification first: without the flag
+/// the flowpipe is empty; with it the reach sets over every step are reported next to the
+/// counterexample (the verdict, `met`, the exit code and the counterexample unchanged), and
+/// they hold every sampled trajectory, those that enter the unsafe set included.
+fn flowpipe_always(spec: Spec) {
+    let file = spec.file;
+    let dir = temp_dir(&format!("{}-always", file.trim_end_matches(".hnn")));
+    let (plain_out, plain) = verify(file, &dir, 1);
+    let report = dir.join("report-always.json");
+    let out = hnnc(&[
+        "verify",
+        &spec_path(file).display().to_string(),
+        "--report",
+        &report.display().to_string(),
+        "--jobs",
+        "1",
+        "--quiet",
+        "--flowpipe-always",
+    ]);
+    let always = read_json(&report, file);
+    let (a, b) = (&plain["results"][0], &always["results"][0]);
+    for (r, o, what) in [(a, &plain_out, "without the flag"), (b, &out, "with --flowpipe-always")] {
+        assert_eq!(r["verdict"], "unsafe", "{file} {what}: {}", r["reason"]);
+        assert_eq!(r["answer"], "unsafe", "{file} {what}");
+        assert_eq!(r["met"], Value::Bool(true), "{file} {what}");
+        assert_eq!(o.status.code(), Some(1), "{file} {what}\n{}", show(o));
+        check_counterexample(&spec, r);
+    }
+    assert!(arr(&a["flowpipe"], file).is_empty(), "{file}: falsification answered first, yet a flowpipe: {a}");
+    assert_eq!(a["counterexample"], b["counterexample"], "{file}: the flag changed the counterexample");
+    let steps: std::collections::BTreeSet<u64> =
+        arr(&b["flowpipe"], file).iter().filter_map(|e| e["step"].as_u64()).collect();
+    assert_eq!(steps.len(), spec.model.steps, "{file}: the flowpipe misses steps: {steps:?}");
+    assert!(b["flowpipe_stopped"].is_null(), "{file}: {}", b["flowpipe_stopped"]);
+    let reason = b["reason"].as_str().unwrap_or("");
+    assert!(reason.contains("control steps are in the flowpipe"), "{file}: {reason}");
+    // The reach set overlaps the unsafe set the counterexample enters (the analysis went on
+    // through it): a box of the entry's time holds the proved state there, which is inside.
+    let set = b["counterexample"]["unsafe"].as_str().unwrap_or("");
+    let test = match spec.model.unsafe_sets.iter().find(|(n, _)| *n == set) {
+        Some((_, t)) => t,
+        None => panic!("{file}: unknown set `{set}`"),
+    };
+    let proof = &b["counterexample"]["proof"];
+    let entry = vec_of(&proof["entry"], file);
+    let state: Vec<f64> =
+        arr(&proof["state"], file).iter().map(|iv| vec_of(iv, file)).map(|iv| (iv[0] + iv[1]) / 2.0).collect();
+    assert!(test(&state, SET_TOL), "{file}: the proved state {state:?} is not in `{set}`");
+    let fp = Flowpipe::new(file, b, &spec.model);
+    assert!(
+        fp.contains(entry[0], &state),
+        "{file}: no flowpipe box at t = {} holds the state {state:?} in `{set}`",
+        entry[0]
+    );
+    check_containment(&spec, b, &dir, true);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -920,4 +995,14 @@ fn reports_do_not_depend_on_jobs_hierarchical() {
 #[test]
 fn reports_do_not_depend_on_jobs_single() {
     deterministic("linear_relu.hnn");
+}
+
+#[test]
+fn flowpipe_always_constant_unsafe() {
+    flowpipe_always(constant("constant_unsafe.hnn", "unsafe", 1, 2.475));
+}
+
+#[test]
+fn flowpipe_always_single_gap() {
+    flowpipe_always(single_gap());
 }

@@ -1,0 +1,212 @@
+//! What `hnnc verify` answers for window queries (`expect window [a, b]`, `no window`,
+//! `no window [a, b]`): WINDOW with the certified window, or NO WINDOW, which is verdict
+//! `unknown` when the safety analysis was SAFE; the report's `answer` field, the table,
+//! the summary lines, `hnnc test` and the figure's title; exit codes that follow verdicts.
+//! Numbers in human text are rounded (`report::num`), never 17 digits.
+
+mod common;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hnnc(args: &[&str]) -> Output {
+    match Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(common::root()).output() {
+        Ok(o) => o,
+        Err(e) => panic!("cannot run hnnc: {e}"),
+    }
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hnnc-verdicts-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// `hnnc verify SPEC --report R` (plus `extra`): the output and the report's results.
+fn verify(spec: &Path, dir: &Path, extra: &[&str]) -> (Output, Vec<Value>) {
+    let report = dir.join("report.json");
+    let (s, r) = (spec.display().to_string(), report.display().to_string());
+    let mut args = vec!["verify", &s, "--quiet", "--report", &r];
+    args.extend(extra);
+    let out = hnnc(&args);
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| panic!("no report ({e}): {}", stdout(&out)));
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    // The typed schema reads it back.
+    assert!(serde_json::from_str::<hnnc::report::Report>(&text).is_ok());
+    (out, doc["results"].as_array().cloned().unwrap_or_default())
+}
+
+/// `tests/engine/window.hnn` (exact safe windows of x in [0, 10]: [0, 3) and (5.5, 10])
+/// with another `expect` and, optionally, another unsafe set, in `dir`.
+fn window_spec(dir: &Path, name: &str, expect: &str, unsafe_set: Option<&str>) -> PathBuf {
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("tests/engine/window.hnn")).unwrap();
+    let net = root.join("tests/engine/nets/const_one.json");
+    let mut text = text
+        .replace("\"nets/const_one.json\"", &format!("{:?}", net.display().to_string()))
+        .replace("expect window [7, 9.5]", expect);
+    if let Some(set) = unsafe_set {
+        text = text.replace("unsafe beyond { x >= 10.4 }", set);
+    }
+    assert!(text.contains(expect));
+    let path = dir.join(format!("{name}.hnn"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The numbers of a printed list of intervals, `[a, b], [c, d]`.
+fn printed_intervals(text: &str) -> Vec<[f64; 2]> {
+    text.split(']')
+        .filter_map(|part| part.split('[').nth(1))
+        .filter_map(|inner| {
+            let (a, b) = inner.split_once(", ")?;
+            Some([a.trim().parse().ok()?, b.trim().parse().ok()?])
+        })
+        .collect()
+}
+
+#[test]
+fn merge_single_reads_no_window() {
+    let dir = temp_dir("merge");
+    let (out, results) = verify(Path::new("specs/highway_merging.hnn"), &dir, &["--only", "MergeSingle"]);
+    assert_eq!(out.status.code(), Some(3), "NO WINDOW is no SAFE answer: {}", stdout(&out));
+    let r = &results[0];
+    assert_eq!(r["verdict"], "unknown");
+    assert_eq!(r["answer"], "no window");
+    assert_eq!(r["met"], Value::Bool(true), "`expect no window [80, 110]` is met by NO WINDOW");
+    let reason = r["reason"].as_str().unwrap_or("");
+    assert!(reason.starts_with("no certified window of `merge_at` holds [80, 110]; certified: [0, 20.8]"), "{reason}");
+    // The certified window stays in the report, in full precision.
+    let w = r["windows"][0].as_array().map(|w| (w[0].as_f64(), w[1].as_f64()));
+    assert!(matches!(w, Some((Some(lo), Some(hi))) if lo == 0.0 && hi > 20.8 && hi < 20.81), "{}", r["windows"]);
+    let text = stdout(&out);
+    let row = text.lines().find(|l| l.starts_with("MergeSingle on Truck ")).unwrap_or("");
+    assert!(row.contains(" NO WINDOW ") && row.contains("no window [80, 110]") && row.contains(" yes "), "{text}");
+    assert!(text.contains("MergeSingle on Truck: NO WINDOW: no certified window"), "{text}");
+    assert!(text.contains("safe windows of `merge_at`: [0, 20.8]\n"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_found_window_is_safe_and_printed_inward() {
+    let dir = temp_dir("found");
+    let (out, results) = verify(&common::root().join("tests/engine/window.hnn"), &dir, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    let r = &results[0];
+    assert_eq!(
+        (r["verdict"].as_str(), r["answer"].as_str(), r["met"].as_bool()),
+        (Some("safe"), Some("window"), Some(true))
+    );
+    let certified: Vec<[f64; 2]> = serde_json::from_value(r["windows"].clone()).unwrap();
+    let holding: Vec<&[f64; 2]> = certified.iter().filter(|w| w[0] <= 7.0 && 9.5 <= w[1]).collect();
+    assert_eq!(holding.len(), 1, "{certified:?}");
+    let text = stdout(&out);
+    let row = text.lines().find(|l| l.starts_with("Cruise on Obstacle ")).unwrap_or("");
+    let shown = row.split("WINDOW ").nth(1).map(|s| s.split("  ").next().unwrap_or("")).unwrap_or("");
+    // The answer is the one window that holds [7, 9.5], printed inside it and short.
+    let printed = printed_intervals(shown);
+    assert_eq!(printed.len(), 1, "{row}");
+    let (p, w) = (printed[0], holding[0]);
+    assert!(w[0] <= p[0] && p[1] <= w[1] && p[0] <= 7.0 && 9.5 <= p[1], "{p:?} is not inside {w:?}: {row}");
+    assert!(shown.len() <= "[5.555, 10]".len() + 1, "not rounded: {row}");
+    // Neither the table, the summary nor the reason has a 17-digit number.
+    for line in text.lines() {
+        assert!(!line.split(|c: char| !c.is_ascii_digit()).any(|d| d.len() > 7), "{line}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn no_window_expectations_and_their_answers() {
+    let dir = temp_dir("queries");
+    // No certified window holds [1, 5] (the avoided set has x in [3, 5.5]): NO WINDOW, met.
+    let spec = window_spec(&dir, "none_holding", "expect no window [1, 5]", None);
+    let (out, r) = verify(&spec, &dir, &[]);
+    assert_eq!(out.status.code(), Some(3), "{}", stdout(&out));
+    assert_eq!((r[0]["verdict"].as_str(), r[0]["answer"].as_str()), (Some("unknown"), Some("no window")));
+    assert_eq!(r[0]["met"], Value::Bool(true));
+    let reason = r[0]["reason"].as_str().unwrap_or("");
+    assert!(reason.starts_with("no certified window of `clear` holds [1, 5]; certified: [0, "), "{reason}");
+    assert!(stdout(&out).contains(" NO WINDOW "), "{}", stdout(&out));
+    // `no window [7, 9.5]` is answered by the window that holds it: SAFE, not met.
+    let spec = window_spec(&dir, "one_holding", "expect no window [7, 9.5]", None);
+    let (out, r) = verify(&spec, &dir, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert_eq!((r[0]["verdict"].as_str(), r[0]["answer"].as_str()), (Some("safe"), Some("window")));
+    assert_eq!(r[0]["met"], Value::Bool(false));
+    // `no window` without a range is answered by every certified window.
+    let spec = window_spec(&dir, "any", "expect no window", None);
+    let (out, r) = verify(&spec, &dir, &[]);
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!((r[0]["answer"].as_str(), r[0]["met"].as_bool()), (Some("window"), Some(false)));
+    let text = stdout(&out);
+    let row = text.lines().find(|l| l.starts_with("Cruise on Obstacle ")).unwrap_or("");
+    let shown = row.split("WINDOW ").nth(1).unwrap_or("");
+    assert_eq!(printed_intervals(shown).len(), 2, "both windows: {row}");
+    // A window query that is UNSAFE stays UNSAFE (the counterexample decides).
+    let spec = window_spec(&dir, "unsafe", "expect window [7, 9.5]", Some("unsafe beyond { x >= 9 }"));
+    let (out, r) = verify(&spec, &dir, &[]);
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    assert_eq!((r[0]["verdict"].as_str(), r[0]["answer"].as_str()), (Some("unsafe"), Some("unsafe")));
+    assert!(stdout(&out).contains(" UNSAFE "), "{}", stdout(&out));
+    // `hnnc test` compares with `expect` as before and prints the answers.
+    let o = hnnc(&["test", &dir.display().to_string()]);
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(
+        text.lines().any(|l| l.starts_with("ok ") && l.contains("none_holding") && l.contains("NO WINDOW in")),
+        "{text}"
+    );
+    assert!(
+        text.lines().any(|l| l.starts_with("FAIL") && l.contains("one_holding") && l.contains(": WINDOW [")),
+        "{text}"
+    );
+    assert!(
+        text.lines().any(|l| l.starts_with("FAIL") && l.contains("unsafe.hnn") && l.contains("UNSAFE in")),
+        "{text}"
+    );
+    assert_eq!(text.lines().last(), Some("1 passed, 3 failed"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_figure_title_reads_as_the_answer() {
+    let dir = temp_dir("title");
+    let spec = window_spec(&dir, "title", "expect no window [1, 5]", None);
+    let figs = dir.join("figs");
+    let (out, r) = verify(&spec, &dir, &["--plot", &figs.display().to_string(), "--axes", "t,x"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(r[0]["answer"], "no window");
+    let svg = std::fs::read_to_string(figs.join("Cruise_on_Obstacle.svg")).unwrap();
+    assert!(svg.contains("Cruise on Obstacle: NO WINDOW"), "title");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn flowpipe_always_draws_the_reach_set_with_the_counterexample() {
+    let dir = temp_dir("always");
+    let spec = common::root().join("tests/engine/single_gap.hnn");
+    let figs = dir.join("figs");
+    let f = figs.display().to_string();
+    let (out, r) = verify(&spec, &dir, &["--plot", &f, "--flowpipe-always"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(r[0]["verdict"], "unsafe");
+    let entries = r[0]["flowpipe"].as_array().map_or(0, Vec::len);
+    assert!(entries >= 4, "{}", r[0]["flowpipe"]);
+    let svg = std::fs::read_to_string(figs.join("Single_on_Gap.svg")).unwrap();
+    assert!(svg.contains("Single on Gap: UNSAFE") && svg.contains("counterexample") && svg.contains("reachable set"));
+    assert!(svg.matches("<rect").count() >= entries);
+    // Without the flag: the counterexample alone.
+    let (out, r) = verify(&spec, &dir, &["--plot", &f]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(r[0]["flowpipe"].as_array().map(Vec::len), Some(0));
+    let svg = std::fs::read_to_string(figs.join("Single_on_Gap.svg")).unwrap();
+    assert!(svg.contains("counterexample") && !svg.contains("reachable set"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
