@@ -210,3 +210,49 @@ fn flowpipe_always_draws_the_reach_set_with_the_counterexample() {
     assert!(svg.contains("counterexample") && !svg.contains("reachable set"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// x' = 1 from x0 in [0, 0.1] enters `x >= 0.5` before t = 0.5 s; y' = sqrt(2 - x) cannot be
+/// modelled once x may reach 2, and no split helps (refinement there runs into the time
+/// limit): the reach sets after the counterexample stop, and the report says where.
+const RAMP: &str = "system Ramp {\n    state x\n    state y\n    input u in [-2, 2]\n    der x = u\n    \
+                    der y = sqrt(2 - x)\n}\nplanner Push for Ramp {\n    every 0.5 s\n    u = 1\n}\n\
+                    scenario Climb for Ramp {\n    initial { x in [0, 0.1]; y = 0 }\n    unsafe high { x >= 0.5 }\n    \
+                    horizon 3 s\n}\nverify Push on Climb { expect unsafe }\n";
+
+#[test]
+#[allow(clippy::disallowed_methods)] // the exact solution, a plain reference
+fn flowpipe_always_that_stops_keeps_the_covered_steps() {
+    let dir = temp_dir("stopped");
+    let spec = dir.join("ramp.hnn");
+    std::fs::write(&spec, RAMP).unwrap();
+    let (out, r) = verify(&spec, &dir, &["--flowpipe-always", "--time-limit", "3"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    let b = &r[0];
+    assert_eq!(b["verdict"], "unsafe");
+    let stopped = &b["flowpipe_stopped"];
+    let at = stopped["step"].as_u64().unwrap_or_else(|| panic!("no flowpipe_stopped: {b}"));
+    let why = stopped["why"].as_str().unwrap_or("");
+    assert!(why.contains("time limit") || why.contains("flowpipe failed"), "{why}");
+    let reason = b["reason"].as_str().unwrap_or("");
+    assert!(reason.contains(&format!("the reach sets stopped at step {at}")), "{reason}");
+    let entries = b["flowpipe"].as_array().cloned().unwrap_or_default();
+    // x may reach 2 only from t = 1.9 s (step 3): the steps before are computed.
+    assert!(!entries.is_empty() && at >= 3, "{}", b["flowpipe"]);
+    for (k, e) in entries.iter().enumerate() {
+        let step = e["step"].as_u64().unwrap_or(u64::MAX);
+        assert_eq!(step, k as u64, "one entry per step, no step left out: {}", b["flowpipe"]);
+        assert!(step < at, "an entry at or after the step where the run stopped: {e}");
+        let t: [f64; 2] = serde_json::from_value(e["t"].clone()).unwrap();
+        let bx: Vec<[f64; 2]> = serde_json::from_value(e["box"].clone()).unwrap();
+        // The exact solution: x = x0 + t, y = 2/3 ((2 - x0)^1.5 - (2 - x0 - t)^1.5).
+        for i in 0..=10 {
+            for x0 in [0.0, 0.03, 0.1] {
+                let s = t[0] + (t[1] - t[0]) * i as f64 / 10.0;
+                let (x, y) = (x0 + s, 2.0 / 3.0 * ((2.0 - x0).powf(1.5) - (2.0 - x0 - s).powf(1.5)));
+                let inside = |v: f64, iv: [f64; 2]| iv[0] - 1e-9 <= v && v <= iv[1] + 1e-9;
+                assert!(inside(x, bx[0]) && inside(y, bx[1]), "t = {s}, x0 = {x0}: ({x}, {y}) outside {e}");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
