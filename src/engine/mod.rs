@@ -82,9 +82,11 @@ impl fmt::Display for Why {
             }
             Why::WindowMet { window, lo, hi, time } => write!(
                 f,
-                "the enclosure may meet the avoided set of window `{window}` with its state in {} {}, \
+                "the enclosure may meet the avoided set of window `{window}` with its state in [{}, {}] {}, \
                  so the expected window cannot be certified",
-                num::outward(*lo, *hi),
+                // The expected range, as the user wrote it.
+                num::written(*lo),
+                num::written(*hi),
                 num::during(time.lo(), time.hi())
             ),
             Why::ReachNotProven { set } => write!(f, "the enclosure is not provably inside reach target `{set}`"),
@@ -497,10 +499,11 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         let range = w.range.outer();
         claims.push(if found.is_empty() {
             format!(
-                "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in {}; \
+                "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in [{}, {}]; \
                  {WINDOW_SAMPLES} sampled trajectories meet it at {state} in {}",
                 w.name,
-                num::outward(range.lo, range.hi),
+                num::written(range.lo),
+                num::written(range.hi),
                 if hits.is_empty() { "no sampled point".to_string() } else { num::outward_list(hits) }
             )
         } else {
