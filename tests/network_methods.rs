@@ -138,7 +138,11 @@ fn left_turn_with_a_bernstein_behavior_network() {
         )
         .replace(shrinking, &format!("{shrinking}    method bernstein(degree 3) for mu\n"));
     let plans = plans_of(&root().join("specs/left_turn_bernstein_mu.hnn"), &text);
-    let hierarchical: Vec<&ReachPlan> = plans.iter().filter(|p| p.planner == "Hierarchical").collect();
+    // The paper's two hierarchical experiments (the common set's blocks take minutes).
+    let hierarchical: Vec<&ReachPlan> = plans
+        .iter()
+        .filter(|p| p.planner == "Hierarchical" && ["FixedWindow", "ShrinkingWindow"].contains(&p.scenario.as_str()))
+        .collect();
     assert_eq!(hierarchical.len(), 2);
     for plan in hierarchical {
         assert_eq!(method_of(plan, "mu"), Some(&Method::Bernstein { degree: 3 }));
