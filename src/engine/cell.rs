@@ -35,8 +35,10 @@ pub struct Cell {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
     pub branch: Vec<usize>,
-    /// Per control step: the interval hull of every state over the whole step.
-    pub boxes: Vec<(usize, Vec<Interval>)>,
+    /// Per control step: the step, the length of the prefix of `branch` in force during
+    /// it (the modes selected up to that step), and the interval hull of every state over
+    /// the whole step.
+    pub boxes: Vec<(usize, usize, Vec<Interval>)>,
     pub end: End,
     /// Per window of the scenario: ranges of its state where the avoided set may be met.
     pub bad: Vec<Vec<Interval>>,
@@ -210,7 +212,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
     // a track whose whole set is inside a goal is done.
     if plan.setup.goals.iter().any(|g| surely_inside(g, &x)) {
         if let Some(b) = jump {
-            track.boxes.push((k, b));
+            track.boxes.push((k, track.branch.len(), b));
         }
         track.end = End::Goal;
         return Ok(Step { going: Vec::new(), finished: vec![track] });
@@ -273,7 +275,7 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
         });
     }
     if let Some(h) = hull {
-        track.boxes.push((from.k, h));
+        track.boxes.push((from.k, track.branch.len(), h));
     }
     // Shrink wrapping: the end's interval remainders become a slightly larger domain of
     // its polynomials, so the next steps carry them with their dependencies.

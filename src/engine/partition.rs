@@ -166,9 +166,12 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                             *f = (*f).max(*l);
                         }
                         for t in tracks {
-                            for (k, b) in t.boxes {
+                            // Keyed by the branch as it was at the box's step, so that
+                            // the last mode of an entry is the mode in force there.
+                            for (k, len, b) in t.boxes {
+                                let at_step = t.branch[..len.min(t.branch.len())].to_vec();
                                 out.flowpipe
-                                    .entry((t.branch.clone(), k))
+                                    .entry((at_step, k))
                                     .and_modify(|h| h.iter_mut().zip(&b).for_each(|(a, x)| *a = a.hull(*x)))
                                     .or_insert(b);
                             }
