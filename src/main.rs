@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use hnnc::driver::{self, Format};
+use hnnc::report::plot::Panels;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -16,6 +17,15 @@ struct Cli {
 enum FormatArg {
     Human,
     Json,
+}
+
+/// `--panels`: the verify figure's layout.
+#[derive(Clone, Copy, ValueEnum)]
+enum PanelsArg {
+    /// One chart with every flowpipe box.
+    None,
+    /// One chart per mode of the planner, side by side.
+    Modes,
 }
 
 #[derive(Subcommand)]
@@ -62,6 +72,9 @@ enum Command {
         /// the first state).
         #[arg(long, value_name = "X,Y", requires = "plot")]
         axes: Option<String>,
+        /// `modes`: one panel per mode side by side in each figure; `none` (default): one.
+        #[arg(long, value_enum, default_value = "none", requires = "plot")]
+        panels: PanelsArg,
     },
     /// Run every verify block of every .hnn under the paths (default `specs`) and compare
     /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
@@ -91,6 +104,14 @@ enum Command {
         /// Write sampled trajectories (the first 100 per block) to this JSON file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write one density figure of the samples per block,
+        /// DIR/<planner>_on_<scenario>_density.svg.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+        /// The figure's axes, two state names or `t` (time), like `t,x` (default: t and
+        /// the first state).
+        #[arg(long, value_name = "X,Y", requires = "plot")]
+        axes: Option<String>,
     },
     /// Language server on standard input and output (for editors).
     Lsp,
@@ -121,11 +142,15 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
-        Command::Simulate { spec, samples, seed, only, out } => {
-            hnnc::sim::simulate_command(&spec, samples, seed, only.as_deref(), out.as_deref())
+        Command::Simulate { spec, samples, seed, only, out, plot, axes } => {
+            driver::simulate(&spec, &driver::SimulateArgs { samples, seed, only, out, plot, axes })
         }
-        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes } => {
-            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet, plot, axes };
+        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes, panels } => {
+            let panels = match panels {
+                PanelsArg::None => Panels::None,
+                PanelsArg::Modes => Panels::Modes,
+            };
+            let args = driver::VerifyArgs { report, only, jobs, time_limit_s: time_limit, quiet, plot, axes, panels };
             driver::verify(&spec, &args)
         }
         Command::Test { paths, jobs, time_limit } => {

@@ -218,3 +218,112 @@ fn a_set_that_changes_with_updates_is_drawn_per_phase() {
     let fixed = std::fs::read_to_string(figs.join("Hierarchical_on_FixedWindow.svg")).unwrap();
     assert!(fixed.contains("unsafe collision") && !fixed.contains("from 0") && !fixed.contains("projected"));
 }
+
+/// The plan of the spec's first block, through `hnnc plan`.
+fn first_plan(spec: &str, name: &str) -> hnnc::plan::ReachPlan {
+    let plan_path = out_dir(name).join("plan.json");
+    let out = hnnc(&["plan", spec, "-o", &plan_path.display().to_string()]);
+    assert_eq!(out.status.code(), Some(0));
+    let file: PlanFile = serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).unwrap();
+    file.plans.into_iter().next().unwrap()
+}
+
+/// Flowpipe boxes (drawn at opacity 0.22) filled with `colour`, as `x` positions.
+fn boxes_of(svg: &str, colour: &str) -> Vec<f64> {
+    svg.split("<rect")
+        .skip(1)
+        .filter(|r| r.contains("opacity=\"0.22\"") && r.contains(&format!("fill=\"{colour}\"")))
+        .map(|r| {
+            let x = r.split("x=\"").nth(1).and_then(|v| v.split('"').next()).unwrap();
+            x.parse().unwrap()
+        })
+        .collect()
+}
+
+/// The contents of the SVG's `<text>` elements, trimmed.
+fn texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim().to_string()))
+        .collect()
+}
+
+fn count_text(svg: &str, text: &str) -> usize {
+    texts(svg).iter().filter(|t| *t == text).count()
+}
+
+/// The first two colours of the palette: the first and second mode of a planner.
+const FIRST_MODE: &str = "#1F77B4";
+const SECOND_MODE: &str = "#FF7F0E";
+
+/// `Alternate` switches flip, hold, flip at steps 0, 1, 2: each box takes the colour of
+/// the mode in force at its step (modes `hold, flip`: hold first).
+#[test]
+fn each_box_has_the_colour_of_its_step_mode() {
+    let (report, figs) = verify_plot("tests/engine/switched.hnn", Some("t,x"), 0, "switched");
+    let b = &report.results[0];
+    assert_eq!(b.modes, ["hold", "flip"]);
+    let last: Vec<(usize, &str)> = b.flowpipe.iter().map(|e| (e.step, e.branch.last().unwrap().as_str())).collect();
+    assert_eq!(last, [(0, "flip"), (1, "hold"), (2, "flip")]);
+    let px = check_figure(&report, &figs);
+    assert!(px[0].1.blue > 1_000, "{:?}", px[0].1);
+    let svg = std::fs::read_to_string(figs.join("Alternate_on_Above.svg")).unwrap();
+    assert_eq!((boxes_of(&svg, FIRST_MODE).len(), boxes_of(&svg, SECOND_MODE).len()), (1, 2), "hold once, flip twice");
+    assert!(svg.contains("reachable set, mode hold") && svg.contains("reachable set, mode flip"));
+}
+
+/// `--panels modes`: one panel per mode, side by side, each with its mode's boxes.
+#[test]
+fn one_panel_per_mode() {
+    let dir = out_dir("panels");
+    let f = dir.join("figs").display().to_string();
+    let out = hnnc(&["verify", "tests/engine/hier_gap.hnn", "--quiet", "--plot", &f, "--panels", "modes"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let path = dir.join("figs/Split_on_Gap.svg");
+    render(&path);
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.contains("width=\"1420\""), "two panels of 560 and the legend");
+    assert!(svg.contains("Split on Gap: SAFE"));
+    assert_eq!((count_text(&svg, "mode left"), count_text(&svg, "mode right")), (1, 1), "captions");
+    let (left, right) = (boxes_of(&svg, FIRST_MODE), boxes_of(&svg, SECOND_MODE));
+    assert!(!left.is_empty() && left.iter().all(|x| *x < 560.0), "mode left in the first panel: {left:?}");
+    assert!(!right.is_empty() && right.iter().all(|x| (560.0..1120.0).contains(x)), "{right:?}");
+    assert_eq!(count_text(&svg, "unsafe middle"), 1, "the sets once in the legend");
+    // The left turn's three modes, two of them never selected; a single planner: one chart.
+    let out = hnnc(&["verify", "specs/left_turn.hnn", "--quiet", "--plot", &f, "--panels", "modes", "--axes", "p1,t"]);
+    assert_eq!(out.status.code(), Some(0));
+    let svg = std::fs::read_to_string(dir.join("figs/Hierarchical_on_FixedWindow.svg")).unwrap();
+    assert!(svg.contains("width=\"1980\""));
+    for caption in ["mode stop (no reachable set)", "mode yield", "mode proceed (no reachable set)"] {
+        assert_eq!(count_text(&svg, caption), 1, "{caption}");
+    }
+    let single = std::fs::read_to_string(dir.join("figs/Single_on_SingleWindow.svg")).unwrap();
+    assert!(single.contains("width=\"1060\"") && !texts(&single).iter().any(|t| t.starts_with("mode ")));
+    // --panels needs --plot.
+    let out = hnnc(&["verify", "tests/engine/hier_gap.hnn", "--panels", "modes"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// An UNSAFE block whose report also has a flowpipe draws both, on every panel.
+#[test]
+fn an_unsafe_block_with_a_flowpipe_draws_both() {
+    let (safe, _) = verify_plot("tests/engine/switched.hnn", None, 0, "both-safe");
+    let (bad, _) = verify_plot("tests/engine/switched_unsafe.hnn", None, 1, "both-unsafe");
+    let plan = first_plan("tests/engine/switched_unsafe.hnn", "both-plan");
+    let mut block = bad.results[0].clone();
+    assert!(block.counterexample.is_some());
+    // The same system and initial set: the safe block's flowpipe holds this one's start.
+    block.flowpipe = safe.results[0].flowpipe.clone();
+    let dir = out_dir("both");
+    for (panels, n) in [(plot::Panels::None, 1), (plot::Panels::Modes, 2)] {
+        let svg = plot::svg_with(&plan, &block, &[], (Axis::Time, Axis::State(0)), panels).unwrap();
+        let path = dir.join(format!("panels_{n}.svg"));
+        std::fs::write(&path, &svg).unwrap();
+        render(&path);
+        assert!(svg.contains("Alternate on Above: UNSAFE"));
+        assert_eq!(boxes_of(&svg, FIRST_MODE).len() + boxes_of(&svg, SECOND_MODE).len(), 3, "{n} panel(s)");
+        // The counterexample on every panel, and its legend key.
+        assert_eq!(svg.matches("stroke=\"#D62728\" stroke-width=\"3\"").count(), n + 1, "{n} panel(s)");
+        assert!(svg.contains("counterexample: high"));
+    }
+}

@@ -183,7 +183,9 @@ pub fn lsp() -> ExitCode {
     }
 }
 
+mod simulate;
 mod test;
 mod verify;
+pub use simulate::{SimulateArgs, density_path, simulate};
 pub use test::test;
 pub use verify::{VerifyArgs, verify};

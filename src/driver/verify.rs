@@ -28,6 +28,8 @@ pub struct VerifyArgs {
     pub plot: Option<PathBuf>,
     /// The figure's axes, `X,Y` (states or `t`); default time and the first state.
     pub axes: Option<String>,
+    /// One figure, or one panel per mode (`--panels`).
+    pub panels: report::plot::Panels,
 }
 
 /// Trajectories sampled for each figure (seed 0, the first ones kept).
@@ -171,7 +173,8 @@ fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArg
         let lp = crate::sim::Loop::new(plan, &nets).map_err(|e| format!("{name}: cannot simulate: {}", e.0))?;
         let keep = PLOT_SAMPLES as usize;
         let stats = pool.install(|| crate::sim::sample_block(&lp, PLOT_SAMPLES, 0, keep));
-        let svg = report::plot::svg(plan, block, &stats.kept, axes).map_err(|e| format!("{name}: {e}"))?;
+        let svg =
+            report::plot::svg_with(plan, block, &stats.kept, axes, args.panels).map_err(|e| format!("{name}: {e}"))?;
         let path = plot_path(dir, plan);
         std::fs::write(&path, svg).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
     }

@@ -1,23 +1,28 @@
 //! The figure of one verify block (`hnnc verify --plot DIR`, `docs/report.md`, "Plots"):
-//! the flowpipe boxes projected on two axes, sampled trajectories, unsafe sets, goals,
-//! reach targets and window ranges, as SVG text. Pure: no files, no sampling here.
+//! the flowpipe boxes projected on two axes, coloured by the mode in force at their step,
+//! sampled trajectories, unsafe sets, goals, reach targets and window ranges, as SVG text;
+//! with `--panels modes`, one panel per mode side by side. Pure: no files, no sampling
+//! here. The sets and the plot range are in `plot/frame.rs`, the sampling-density figure
+//! of `hnnc simulate --plot` in `plot/density.rs`.
 //!
 //! Text needs no font files: plotters is built without its `ttf`/`ab_glyph` features, so
 //! text extents are estimated from the character count and the SVG carries `<text>`
 //! elements that the viewer lays out.
 
+pub mod density;
+mod frame;
+
 use super::BlockReport;
-use crate::plan::{ReachPlan, SetPlan};
+use crate::plan::ReachPlan;
 use crate::sim::Sampled;
-use plotters::coord::Shift;
+use frame::{Chart, Frame, Key, Legend, Span, UNSAFE, inside, size, span_of, tick, value_at};
 use plotters::prelude::*;
 
-/// Figure size in pixels: the chart, then the legend panel on its right.
+/// Figure size in pixels: the chart (or each panel), then the legend panel on its right.
 const CHART_W: u32 = 760;
+const PANEL_W: u32 = 560;
 const LEGEND_W: u32 = 300;
 const HEIGHT: u32 = 560;
-/// Legend labels longer than this are cut (the panel has a fixed width).
-const LABEL_CHARS: usize = 32;
 
 /// One axis of the figure: time in seconds or a state (index into `plan.system.states`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,28 +76,6 @@ fn axis_title(plan: &ReachPlan, a: Axis) -> String {
     }
 }
 
-/// An axis-aligned rectangle in data coordinates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Rect {
-    x: [f64; 2],
-    y: [f64; 2],
-}
-
-/// A running range of finite values.
-#[derive(Debug, Clone, Copy)]
-struct Span(Option<[f64; 2]>);
-
-impl Span {
-    fn add(&mut self, v: f64) {
-        if v.is_finite() {
-            self.0 = Some(match self.0 {
-                Some([lo, hi]) => [lo.min(v), hi.max(v)],
-                None => [v, v],
-            });
-        }
-    }
-}
-
 /// The half-plane `a x + b y <= c` (x horizontal, y vertical).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfPlane {
@@ -131,153 +114,6 @@ pub fn clip_rect(x: [f64; 2], y: [f64; 2], planes: &[HalfPlane]) -> Vec<(f64, f6
     poly
 }
 
-/// The constraints of `set` that involve only the axes, as half-planes, and whether some
-/// constraint was dropped (it involves another state). Interval coefficients are read at
-/// their midpoints; the bound is its upper end for unsafe sets (`outer`), lower end else.
-/// States whose value is known (`known[i]`) are substituted into the bound.
-fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool, known: &[Option<f64>]) -> (Vec<HalfPlane>, bool) {
-    let mut planes = Vec::new();
-    let mut dropped = false;
-    for c in &set.constraints {
-        let (mut a, mut b, mut other) = (0.0, 0.0, false);
-        let mut shift = 0.0;
-        for (i, k) in c.coeffs.iter().enumerate() {
-            if k.lo == 0.0 && k.hi == 0.0 {
-                continue;
-            }
-            let mid = 0.5 * k.lo + 0.5 * k.hi;
-            if ax.0 == Axis::State(i) {
-                a += mid;
-            } else if ax.1 == Axis::State(i) {
-                b += mid;
-            } else if let Some(Some(v)) = known.get(i) {
-                shift += mid * v;
-            } else {
-                other = true;
-            }
-        }
-        let bound = if outer { c.bound.hi } else { c.bound.lo } - shift;
-        if other || !(a.is_finite() && b.is_finite()) || bound.is_nan() {
-            dropped = true;
-        } else if a == 0.0 && b == 0.0 {
-            // A constant constraint: it holds everywhere or nowhere.
-            if 0.0 > bound {
-                planes.push(HalfPlane { a: 0.0, b: 0.0, c: -1.0 });
-            }
-        } else {
-            planes.push(HalfPlane { a, b, c: bound });
-        }
-    }
-    (planes, dropped)
-}
-
-/// The phases of the scenario's piecewise-constant states: a state with `der = 0`, a point
-/// initial value and only constant updates has a known value between updates. Returns,
-/// per phase, its first control step and the known value of every state (`None` for the
-/// others); one phase when nothing changes.
-fn phases(plan: &ReachPlan) -> Vec<(usize, Vec<Option<f64>>)> {
-    use crate::check::model::Expr;
-    let n = plan.system.states.len();
-    let point = |e: &Expr| e.as_const().filter(|b| b.lo == b.hi).map(|b| b.lo);
-    let mut known: Vec<Option<f64>> = (0..n)
-        .map(|i| {
-            let still = plan.system.flow.get(i).and_then(point) == Some(0.0);
-            let init = plan.setup.initial.get(i).map(|r| r.outer()).filter(|b| b.lo == b.hi).map(|b| b.lo);
-            let constant_updates =
-                plan.setup.updates.iter().flat_map(|u| &u.assign).all(|a| a.state != i || point(&a.value).is_some());
-            if still && constant_updates { init } else { None }
-        })
-        .collect();
-    let mut out = vec![(0, known.clone())];
-    let mut updates: Vec<&crate::plan::UpdatePlan> = plan.setup.updates.iter().collect();
-    updates.sort_by_key(|u| u.step);
-    for u in updates {
-        let mut changed = false;
-        for a in &u.assign {
-            if let (Some(slot @ Some(_)), Some(v)) = (known.get_mut(a.state), point(&a.value)) {
-                changed |= *slot != Some(v);
-                *slot = Some(v);
-            }
-        }
-        if changed {
-            match out.last_mut() {
-                Some(last) if last.0 == u.step => last.1 = known.clone(),
-                _ => out.push((u.step, known.clone())),
-            }
-        }
-    }
-    out
-}
-
-/// Extends `plot` (one axis) so that the set's extent `q` inside the search range `e` is
-/// visible: ends inside `e` are included, a set running off `e` shows at least `band`.
-fn extend_for(plot: &mut [f64; 2], q: [f64; 2], e: [f64; 2], band: f64) {
-    if q[0].is_nan() || q[1].is_nan() || q[0] > q[1] {
-        return;
-    }
-    let lo_in = q[0] > e[0];
-    let hi_in = q[1] < e[1];
-    let inc = |plot: &mut [f64; 2], v: f64| {
-        if v.is_finite() {
-            plot[0] = plot[0].min(v);
-            plot[1] = plot[1].max(v);
-        }
-    };
-    match (lo_in, hi_in) {
-        (true, true) => {
-            inc(plot, q[0]);
-            inc(plot, q[1]);
-        }
-        (true, false) => {
-            inc(plot, q[0]);
-            if plot[1] < q[0] + band {
-                inc(plot, (q[0] + band).min(q[1]));
-            }
-        }
-        (false, true) => {
-            inc(plot, q[1]);
-            if plot[0] > q[1] - band {
-                inc(plot, (q[1] - band).max(q[0]));
-            }
-        }
-        (false, false) => {}
-    }
-}
-
-/// Makes a range finite and of positive width, with a margin.
-fn finish_range(r: [f64; 2]) -> [f64; 2] {
-    const CAP: f64 = 1e15;
-    let lo = r[0].clamp(-CAP, CAP);
-    let hi = r[1].clamp(-CAP, CAP).max(lo);
-    let scale = lo.abs().max(hi.abs()).max(1e-6);
-    let w = hi - lo;
-    if w <= scale * 1e-9 {
-        let pad = if scale > 1e-6 { scale * 0.05 } else { 1.0 };
-        return [lo - pad, hi + pad];
-    }
-    [lo - 0.05 * w, hi + 0.05 * w]
-}
-
-/// Tick-label text with as many decimals as the axis width needs.
-fn tick(v: f64, width: f64) -> String {
-    let mut d = 0usize;
-    let mut w = width;
-    while w < 10.0 && d < 12 && w > 0.0 {
-        w *= 10.0;
-        d += 1;
-    }
-    let s = format!("{v:.d$}");
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { "0".into() } else { s }
-}
-
-fn short(label: &str) -> String {
-    if label.chars().count() <= LABEL_CHARS {
-        label.to_string()
-    } else {
-        label.chars().take(LABEL_CHARS - 1).collect::<String>() + "…"
-    }
-}
-
 /// Colours of the flowpipe, by mode (the paper's blue first).
 const PALETTE: [RGBColor; 7] = [
     RGBColor(31, 119, 180),
@@ -288,16 +124,53 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(227, 119, 194),
     RGBColor(188, 189, 34),
 ];
-const UNSAFE: RGBColor = RGBColor(214, 39, 40);
-const GOAL: RGBColor = RGBColor(44, 160, 44);
-const WINDOW: RGBColor = RGBColor(230, 171, 2);
 const STOPPED: RGBColor = RGBColor(200, 0, 200);
 
-/// What a legend entry shows next to its label.
-enum Key {
-    Fill(RGBAColor),
-    Outline(RGBColor),
-    Line(RGBAColor, u32),
+/// The colour of a mode's flowpipe boxes (`None`: a single planner).
+fn mode_colour(mode: Option<usize>) -> RGBColor {
+    PALETTE[mode.unwrap_or(0) % PALETTE.len()]
+}
+
+/// How `--panels` lays out the verify figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Panels {
+    /// One chart with every box.
+    #[default]
+    None,
+    /// One chart per mode of the planner, side by side (one chart for a single planner).
+    Modes,
+}
+
+/// A sampled trajectory on the axes: its points (`None` where not finite), the mode of the
+/// step from each point to the next (empty for a single planner), whether it violated.
+struct Run {
+    points: Vec<Option<(f64, f64)>>,
+    modes: Vec<usize>,
+    violated: bool,
+}
+
+impl Run {
+    /// The polylines of the steps in mode `only` (all of it for `None`).
+    fn pieces(&self, only: Option<usize>) -> Vec<Vec<(f64, f64)>> {
+        let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+        let mut cur: Vec<(f64, f64)> = Vec::new();
+        for (k, p) in self.points.iter().enumerate() {
+            if let Some(p) = p {
+                cur.push(*p);
+            }
+            let next_in = only.is_none_or(|m| self.modes.get(k) == Some(&m));
+            if p.is_none() || !next_in {
+                if cur.len() >= 2 || (only.is_none() && !cur.is_empty()) {
+                    out.push(std::mem::take(&mut cur));
+                }
+                cur.clear();
+            }
+        }
+        if !cur.is_empty() && (cur.len() >= 2 || only.is_none()) {
+            out.push(cur);
+        }
+        out
+    }
 }
 
 /// The SVG figure of one block: `trajectories` are sampled runs (their records hold the
@@ -308,373 +181,185 @@ pub fn svg(
     trajectories: &[Sampled],
     axes: (Axis, Axis),
 ) -> Result<String, String> {
+    svg_with(plan, block, trajectories, axes, Panels::None)
+}
+
+/// The figure of one block, laid out as `panels` says.
+pub fn svg_with(
+    plan: &ReachPlan,
+    block: &BlockReport,
+    trajectories: &[Sampled],
+    axes: (Axis, Axis),
+    panels: Panels,
+) -> Result<String, String> {
     let (ax, ay) = axes;
-    let at = |a: Axis, t: f64, s: &[f64]| -> Option<f64> {
-        let v = match a {
-            Axis::Time => t,
-            Axis::State(i) => *s.get(i)?,
-        };
-        v.is_finite().then_some(v)
-    };
-    let span_of = |a: Axis, t: [f64; 2], b: &[[f64; 2]]| -> Option<[f64; 2]> {
-        match a {
-            Axis::Time => Some(t),
-            Axis::State(i) => b.get(i).copied(),
-        }
-    };
+    let point = |t: f64, s: &[f64]| Some((value_at(ax, t, s)?, value_at(ay, t, s)?));
     let paths = |times: &[f64], states: &[Vec<f64>]| -> Vec<(f64, f64)> {
-        times.iter().zip(states).filter_map(|(t, s)| Some((at(ax, *t, s)?, at(ay, *t, s)?))).collect()
+        times.iter().zip(states).filter_map(|(t, s)| point(*t, s)).collect()
     };
-    let mut runs: Vec<(Vec<(f64, f64)>, bool)> = trajectories
+    let mut runs: Vec<Run> = trajectories
         .iter()
         .map(|s| {
-            let mut p = paths(&s.record.times, &s.record.states);
+            let mut points: Vec<Option<(f64, f64)>> =
+                s.record.times.iter().zip(&s.record.states).map(|(t, x)| point(*t, x)).collect();
             if let Some(v) = &s.violation
                 && s.record.times.last().is_none_or(|t| *t < v.at)
-                && let (Some(x), Some(y)) = (at(ax, v.at, &v.state), at(ay, v.at, &v.state))
+                && let Some(p) = point(v.at, &v.state)
             {
-                p.push((x, y));
+                points.push(Some(p));
             }
-            (p, s.violation.is_some())
+            Run { points, modes: s.record.modes.clone(), violated: s.violation.is_some() }
         })
         .collect();
-    runs.retain(|(p, _)| !p.is_empty());
+    runs.retain(|r| r.points.iter().any(Option::is_some));
     let cex: Option<Vec<(f64, f64)>> = block.counterexample.as_ref().map(|c| paths(&c.times, &c.states));
 
-    // The data range: flowpipe, trajectories, counterexample, the stopped cell, the
-    // initial set and (on a time axis) the horizon.
+    // The data range: flowpipe, trajectories, counterexample, the stopped cell (the frame
+    // adds the initial set and the horizon).
     let mut sx = Span(None);
     let mut sy = Span(None);
     for e in &block.flowpipe {
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
             if let Some(r) = span_of(a, e.t, &e.bounds) {
-                s.add(r[0]);
-                s.add(r[1]);
+                s.add_range(r);
             }
         }
     }
-    for (x, y) in runs.iter().flat_map(|(p, _)| p).chain(cex.iter().flatten()) {
+    for (x, y) in runs.iter().flat_map(|r| r.points.iter().flatten()).chain(cex.iter().flatten()) {
         sx.add(*x);
         sy.add(*y);
     }
     if let Some(u) = &block.unknown {
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
             if let Some(r) = span_of(a, u.t, &u.cell) {
-                s.add(r[0]);
-                s.add(r[1]);
+                s.add_range(r);
             }
         }
     }
-    let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|r| [r.lo.lo, r.hi.hi]).collect();
-    let horizon = plan.setup.horizon_steps as f64 * plan.controller.period.hi;
-    for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
-        if let Some(r) = span_of(a, [0.0, 0.0], &initial) {
-            s.add(r[0]);
-            s.add(r[1]);
-        }
-        if a == Axis::Time {
-            s.add(0.0);
-            s.add(horizon);
-        }
-    }
-    let data = Rect { x: sx.0.unwrap_or([0.0, 1.0]), y: sy.0.unwrap_or([0.0, 1.0]) };
-    let size = |r: [f64; 2]| (r[1] - r[0]).max(r[0].abs().max(r[1].abs()) * 1e-3).max(1e-9);
-    let (wx, wy) = (size(data.x), size(data.y));
-    // Sets are searched for in the data range grown by its size on every side.
-    let search = Rect { x: [data.x[0] - wx, data.x[1] + wx], y: [data.y[0] - wy, data.y[1] + wy] };
-
-    struct Shape {
-        label: String,
-        poly: Vec<(f64, f64)>,
-        planes: Vec<HalfPlane>,
-        /// An earlier phase of a set that changes with the scenario's updates.
-        dashed: bool,
-    }
-    let phases = phases(plan);
-    let first_known = phases.first().map(|p| p.1.clone()).unwrap_or_default();
-    let shape_with = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane], known: &[Option<f64>]| {
-        let (mut planes, dropped) = half_planes(set, axes, outer, known);
-        if planes.is_empty() && extra.is_empty() {
-            return None;
-        }
-        planes.extend_from_slice(extra);
-        let poly = clip_rect(search.x, search.y, &planes);
-        let label = format!("{what} {}{}", set.name, if dropped { " (projected)" } else { "" });
-        Some(Shape { label, poly, planes, dashed: false })
-    };
-    let shape = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane]| -> Option<Shape> {
-        shape_with(set, outer, what, extra, &first_known)
-    };
-    // An unsafe set drawn once per phase in which it differs: earlier phases dashed, the
-    // last one solid (as the paper draws its shrinking window).
-    let unsafe_phases = |set: &SetPlan| -> Vec<Shape> {
-        let mut shapes: Vec<Shape> = Vec::new();
-        for (k, (step, known)) in phases.iter().enumerate() {
-            let Some(mut sh) = shape_with(set, true, "unsafe", &[], known) else { continue };
-            if shapes.last().is_some_and(|prev| prev.planes == sh.planes) {
-                continue;
-            }
-            if phases.len() > 1 {
-                let from = *step as f64 * plan.controller.period.hi;
-                sh.label += &format!(" from {} s after the start", tick(from, size([0.0, from.max(1.0)])));
-            }
-            sh.dashed = k + 1 < phases.len();
-            shapes.push(sh);
-        }
-        if let Some(last) = shapes.last_mut() {
-            last.dashed = false;
-        }
-        shapes
-    };
-    let time_at = |t: f64| -> Vec<HalfPlane> {
-        let mut v = Vec::new();
-        if ax == Axis::Time {
-            v.push(HalfPlane { a: 1.0, b: 0.0, c: t });
-            v.push(HalfPlane { a: -1.0, b: 0.0, c: -t });
-        }
-        if ay == Axis::Time {
-            v.push(HalfPlane { a: 0.0, b: 1.0, c: t });
-            v.push(HalfPlane { a: 0.0, b: -1.0, c: -t });
-        }
-        v
-    };
-    let unsafe_shapes: Vec<Shape> = plan.setup.unsafe_sets.iter().flat_map(unsafe_phases).collect();
-    let mut goal_shapes: Vec<Shape> = plan.setup.goals.iter().filter_map(|s| shape(s, false, "goal", &[])).collect();
-    for r in &plan.setup.reach {
-        let t = r.step as f64 * plan.controller.period.hi;
-        if let Some(mut s) = shape(&r.set, false, "reach", &time_at(t)) {
-            s.label += &format!(" at {} s", tick(t, size([0.0, t])));
-            goal_shapes.push(s);
-        }
-    }
-    // The sets windows avoid, inside the window's range (the paper's parallelogram).
-    let mut avoid_shapes: Vec<Shape> = Vec::new();
-    for w in &plan.setup.windows {
-        let wr = w.range.outer();
-        let mut range = Vec::new();
-        for (axis, a, b) in [(ax, 1.0, 0.0), (ay, 0.0, 1.0)] {
-            if axis == Axis::State(w.state) {
-                range.push(HalfPlane { a, b, c: wr.hi });
-                range.push(HalfPlane { a: -a, b: -b, c: -wr.lo });
-                break;
-            }
-        }
-        if let Some(mut s) = shape(&w.avoid, true, "avoided by window", &range) {
-            s.label = s.label.replacen(&w.avoid.name, &w.name, 1);
-            avoid_shapes.push(s);
-        }
-    }
-    // Window ranges and certified safe windows, as bands across the other axis.
-    let mut bands: Vec<(String, Axis, [f64; 2], RGBAColor)> = Vec::new();
-    for w in &plan.setup.windows {
-        let a = Axis::State(w.state);
-        if a != ax && a != ay {
-            continue;
-        }
-        let name = plan.system.states.get(w.state).map_or("?", |s| s.name.as_str());
-        let wr = w.range.outer();
-        bands.push((
-            format!("window {}: {name} in [{}, {}]", w.name, wr.lo, wr.hi),
-            a,
-            [wr.lo, wr.hi],
-            WINDOW.mix(0.12),
-        ));
-        if block.window.as_deref() == Some(w.name.as_str()) {
-            for (k, s) in block.windows.iter().enumerate() {
-                let label = if k == 0 { format!("safe windows of {}", w.name) } else { String::new() };
-                bands.push((label, a, *s, GOAL.mix(0.18)));
-            }
-        }
-    }
-
-    // The plot range: the data, the sets near it, the window bands.
-    let mut px = data.x;
-    let mut py = data.y;
-    for s in unsafe_shapes.iter().chain(&goal_shapes).chain(&avoid_shapes) {
-        if s.poly.is_empty() {
-            continue;
-        }
-        let mut qx = Span(None);
-        let mut qy = Span(None);
-        for (x, y) in &s.poly {
-            qx.add(*x);
-            qy.add(*y);
-        }
-        if let (Some(qx), Some(qy)) = (qx.0, qy.0) {
-            extend_for(&mut px, qx, search.x, 0.15 * wx);
-            extend_for(&mut py, qy, search.y, 0.15 * wy);
-        }
-    }
-    for (_, a, r, _) in &bands {
-        let (p, e, w) = if *a == ax { (&mut px, search.x, wx) } else { (&mut py, search.y, wy) };
-        extend_for(p, [r[0].max(e[0]), r[1].min(e[1])], e, 0.15 * w);
-    }
-    let plot = Rect { x: finish_range(px), y: finish_range(py) };
-    let inside = |r: [f64; 2], p: [f64; 2]| -> Option<[f64; 2]> {
-        let lo = if r[0].is_nan() { p[0] } else { r[0].clamp(p[0], p[1]) };
-        let hi = if r[1].is_nan() { p[1] } else { r[1].clamp(p[0], p[1]) };
-        (lo <= hi).then_some([lo, hi])
-    };
+    let certified = block.window.as_deref().map(|w| (w, block.windows.as_slice()));
+    let frame = Frame::new(plan, axes, sx, sy, certified);
+    let fig = Figure { block, frame: &frame, runs: &runs, cex: cex.as_deref() };
 
     let title = format!("{} on {}: {}", block.planner, block.scenario, block.verdict.to_uppercase());
-    let mut legend: Vec<(String, Key)> = Vec::new();
+    let shown: Vec<usize> = match panels {
+        Panels::Modes => (0..block.modes.len()).collect(),
+        Panels::None => Vec::new(),
+    };
+    let width = if shown.is_empty() { CHART_W } else { PANEL_W * shown.len() as u32 };
+    let mut legend = Legend::default();
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, (CHART_W + LEGEND_W, HEIGHT)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, (width + LEGEND_W, HEIGHT)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| format!("cannot draw the figure: {e}");
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let (left, right) = root.split_horizontally(CHART_W);
-        let mut chart = ChartBuilder::on(&left)
-            .caption(&title, ("sans-serif", 26))
-            .margin(12)
-            .x_label_area_size(52)
-            .y_label_area_size(76)
-            .build_cartesian_2d(plot.x[0]..plot.x[1], plot.y[0]..plot.y[1])
-            .map_err(|e| err(&e))?;
-        let (tx, ty) = (plot.x[1] - plot.x[0], plot.y[1] - plot.y[0]);
-        let fx = |v: &f64| tick(*v, tx);
-        let fy = |v: &f64| tick(*v, ty);
-        chart
-            .configure_mesh()
-            .x_desc(axis_title(plan, ax))
-            .y_desc(axis_title(plan, ay))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 19))
-            .light_line_style(RGBColor(242, 242, 242))
-            .draw()
-            .map_err(|e| err(&e))?;
+        let (left, right) = root.split_horizontally(width);
+        if shown.is_empty() {
+            let mut chart = frame.chart(plan, &left, &title, 26)?;
+            fig.draw(&mut chart, None, &mut legend)?;
+        } else {
+            let inner = left.titled(&title, ("sans-serif", 26)).map_err(|e| err(&e))?;
+            for (area, m) in inner.split_evenly((1, shown.len())).iter().zip(&shown) {
+                let name = block.modes.get(*m).map_or("?", String::as_str);
+                let has = block.flowpipe.iter().any(|e| fig.mode_of(&e.branch) == Some(*m));
+                let caption = format!("mode {name}{}", if has { "" } else { " (no reachable set)" });
+                let mut chart = frame.chart(plan, area, &caption, 20)?;
+                fig.draw(&mut chart, Some(*m), &mut legend)?;
+            }
+        }
+        legend.draw(&right)?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    Ok(text)
+}
 
-        // Window bands under everything.
-        for (label, a, r, colour) in &bands {
-            let rect = if *a == ax {
-                inside(*r, plot.x).map(|x| [(x[0], plot.y[0]), (x[1], plot.y[1])])
-            } else {
-                inside(*r, plot.y).map(|y| [(plot.x[0], y[0]), (plot.x[1], y[1])])
-            };
-            if let Some(rect) = rect {
-                chart.draw_series([Rectangle::new(rect, colour.filled())]).map_err(|e| err(&e))?;
-                if !label.is_empty() {
-                    legend.push((label.clone(), Key::Fill(*colour)));
-                }
+/// What the verify figure draws on each chart.
+struct Figure<'a> {
+    block: &'a BlockReport,
+    frame: &'a Frame,
+    runs: &'a [Run],
+    cex: Option<&'a [(f64, f64)]>,
+}
+
+impl Figure<'_> {
+    /// The mode in force at a flowpipe entry's step: the last of its branch (the engine
+    /// keys each box by the branch as it was at its step).
+    fn mode_of(&self, branch: &[String]) -> Option<usize> {
+        branch.last().and_then(|m| self.block.modes.iter().position(|x| x == m))
+    }
+
+    /// One chart: every box for `only == None`, else the boxes and trajectory steps of
+    /// that mode; the sets and the counterexample on every chart.
+    fn draw(&self, chart: &mut Chart<'_, '_>, only: Option<usize>, legend: &mut Legend) -> Result<(), String> {
+        let err = |e: &dyn std::fmt::Display| format!("cannot draw the figure: {e}");
+        let (block, plot) = (self.block, self.frame.plot);
+        let (ax, ay) = self.frame.axes;
+        self.frame.draw_under(chart, legend)?;
+        // Flowpipe boxes, one colour per mode, modes in the planner's order (on a panel,
+        // its mode's boxes, with every mode in the legend).
+        let mut modes: Vec<Option<usize>> = block.flowpipe.iter().map(|e| self.mode_of(&e.branch)).collect();
+        modes.sort();
+        modes.dedup();
+        for mode in modes {
+            let c = mode_colour(mode);
+            let shown = if only.is_some() && mode != only { None } else { Some(mode) };
+            for e in block.flowpipe.iter().filter(|e| Some(self.mode_of(&e.branch)) == shown) {
+                let (Some(x), Some(y)) = (span_of(ax, e.t, &e.bounds), span_of(ay, e.t, &e.bounds)) else {
+                    continue;
+                };
+                let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y)) else {
+                    continue;
+                };
+                chart
+                    .draw_series([Rectangle::new([(x[0], y[0]), (x[1], y[1])], c.mix(0.22).filled())])
+                    .map_err(|e| err(&e))?;
             }
-        }
-        // Unsafe sets and the sets windows avoid, clipped to the plot rectangle.
-        let reds = unsafe_shapes.iter().map(|s| (s, 0.25, 2)).chain(avoid_shapes.iter().map(|s| (s, 0.1, 1)));
-        for (s, alpha, width) in reds {
-            let poly = clip_rect(plot.x, plot.y, &s.planes);
-            let alpha = if s.dashed { alpha * 0.3 } else { alpha };
-            if poly.len() >= 3 {
-                chart.draw_series([Polygon::new(poly.clone(), UNSAFE.mix(alpha).filled())]).map_err(|e| err(&e))?;
-                let mut ring = poly.clone();
-                ring.push(poly[0]);
-                if s.dashed {
-                    let dashes = plotters::element::DashedPathElement::new(ring, 6, 4, UNSAFE.stroke_width(width));
-                    chart.draw_series([dashes]).map_err(|e| err(&e))?;
-                } else {
-                    chart.draw_series([PathElement::new(ring, UNSAFE.stroke_width(width))]).map_err(|e| err(&e))?;
-                }
-                legend.push((s.label.clone(), Key::Fill(UNSAFE.mix(alpha + 0.1))));
-            } else {
-                legend.push((format!("{} (outside the plot)", s.label), Key::Fill(UNSAFE.mix(alpha + 0.1))));
-            }
-        }
-        // Flowpipe boxes, one colour per last mode.
-        let colour_of = |branch: &[String]| -> RGBColor {
-            let k = branch.last().and_then(|m| block.modes.iter().position(|x| x == m)).unwrap_or(0);
-            PALETTE[k % PALETTE.len()]
-        };
-        let mut seen: Vec<String> = Vec::new();
-        for e in &block.flowpipe {
-            let (Some(x), Some(y)) = (span_of(ax, e.t, &e.bounds), span_of(ay, e.t, &e.bounds)) else {
-                continue;
+            let label = match mode.and_then(|m| block.modes.get(m)) {
+                Some(name) => format!("reachable set, mode {name}"),
+                None => "reachable set".to_string(),
             };
-            let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y)) else {
-                continue;
-            };
-            let c = colour_of(&e.branch);
-            chart
-                .draw_series([Rectangle::new([(x[0], y[0]), (x[1], y[1])], c.mix(0.22).filled())])
-                .map_err(|e| err(&e))?;
-            let key = e.branch.last().cloned().unwrap_or_default();
-            if !seen.contains(&key) {
-                let label =
-                    if key.is_empty() { "reachable set".to_string() } else { format!("reachable set, mode {key}") };
-                legend.push((label, Key::Fill(c.mix(0.45))));
-                seen.push(key);
-            }
+            legend.add(label, Key::Fill(c.mix(0.45)));
         }
-        // Where the analysis stopped.
+        // Where the analysis stopped (on the panel of its branch's mode).
         if let Some(u) = &block.unknown
+            && (only.is_none() || u.branch.is_empty() || self.mode_of(&u.branch) == only)
             && let (Some(x), Some(y)) = (span_of(ax, u.t, &u.cell), span_of(ay, u.t, &u.cell))
             && let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y))
         {
             chart
                 .draw_series([Rectangle::new([(x[0], y[0]), (x[1], y[1])], STOPPED.stroke_width(2))])
                 .map_err(|e| err(&e))?;
-            legend.push((format!("analysis stopped (step {})", u.step), Key::Outline(STOPPED)));
+            legend.add(format!("analysis stopped (step {})", u.step), Key::Outline(STOPPED));
         }
-        // Goals and reach targets, outlined.
-        for s in &goal_shapes {
-            let poly = clip_rect(plot.x, plot.y, &s.planes);
-            if poly.is_empty() {
-                continue;
-            }
-            let mut ring = poly.clone();
-            ring.push(poly[0]);
-            chart.draw_series([PathElement::new(ring, GOAL.stroke_width(3))]).map_err(|e| err(&e))?;
-            legend.push((s.label.clone(), Key::Outline(GOAL)));
-        }
-        // Sampled trajectories on top.
+        self.frame.draw_goals(chart, legend)?;
+        // Sampled trajectories on top (on a mode's panel, their steps in that mode).
         let ok = BLACK.mix(0.55);
         let bad = RGBColor(150, 0, 0).mix(0.8);
-        for (p, violated) in &runs {
-            let c = if *violated { bad } else { ok };
-            chart.draw_series([PathElement::new(p.clone(), c.stroke_width(1))]).map_err(|e| err(&e))?;
+        for r in self.runs {
+            let c = if r.violated { bad } else { ok };
+            for p in r.pieces(only) {
+                chart.draw_series([PathElement::new(p, c.stroke_width(1))]).map_err(|e| err(&e))?;
+            }
         }
-        let (nv, n) = (runs.iter().filter(|r| r.1).count(), runs.len());
+        let (nv, n) = (self.runs.iter().filter(|r| r.violated).count(), self.runs.len());
         if n > nv {
-            legend.push((format!("{} sampled trajectories", n - nv), Key::Line(ok, 1)));
+            legend.add(format!("{} sampled trajectories", n - nv), Key::Line(ok, 1));
         }
         if nv > 0 {
             let what = if nv == 1 { "violating sample" } else { "violating samples" };
-            legend.push((format!("{nv} {what}"), Key::Line(bad, 1)));
+            legend.add(format!("{nv} {what}"), Key::Line(bad, 1));
         }
-        if let (Some(p), Some(c)) = (&cex, &block.counterexample)
+        if let (Some(p), Some(c)) = (self.cex, &block.counterexample)
             && let Some(last) = p.last()
         {
-            chart.draw_series([PathElement::new(p.clone(), UNSAFE.stroke_width(3))]).map_err(|e| err(&e))?;
+            chart.draw_series([PathElement::new(p.to_vec(), UNSAFE.stroke_width(3))]).map_err(|e| err(&e))?;
             chart.draw_series([Circle::new(*last, 5, UNSAFE.filled())]).map_err(|e| err(&e))?;
-            legend.push((
+            legend.add(
                 format!("counterexample: {} at {} s", c.unsafe_set, tick(c.at, size([0.0, c.at]))),
                 Key::Line(UNSAFE.mix(1.0), 3),
-            ));
+            );
         }
-        draw_legend(&right, &legend).map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+        Ok(())
     }
-    Ok(text)
-}
-
-/// The legend panel: one row per entry, a key then the label.
-fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    entries: &[(String, Key)],
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let x0 = 8;
-    let mut y = 52;
-    let font = ("sans-serif", 17).into_font().color(&BLACK);
-    for (label, key) in entries {
-        match key {
-            Key::Fill(c) => area.draw(&Rectangle::new([(x0, y - 6), (x0 + 22, y + 6)], c.filled()))?,
-            Key::Outline(c) => area.draw(&Rectangle::new([(x0, y - 6), (x0 + 22, y + 6)], c.stroke_width(2)))?,
-            Key::Line(c, w) => area.draw(&PathElement::new(vec![(x0, y), (x0 + 22, y)], c.stroke_width(*w)))?,
-        }
-        area.draw(&Text::new(short(label), (x0 + 30, y - 7), font.clone()))?;
-        y += 22;
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -716,16 +401,19 @@ mod tests {
     }
 
     #[test]
-    fn ranges_and_ticks_are_never_degenerate() {
-        let r = finish_range([3.0, 3.0]);
-        assert!(r[0] < 3.0 && 3.0 < r[1]);
-        let r = finish_range([0.0, 0.0]);
-        assert!(r[0] < 0.0 && 0.0 < r[1]);
-        let r = finish_range([-1e300, 1e300]);
-        assert!(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]);
-        assert_eq!(tick(0.5, 2.0), "0.5");
-        assert_eq!(tick(0.25, 0.5), "0.25");
-        assert_eq!(tick(-0.0, 2.0), "0");
-        assert_eq!(tick(120.0, 300.0), "120");
+    fn a_run_splits_into_the_steps_of_one_mode() {
+        let p = |v: f64| Some((v, v));
+        // Steps 0 and 1 in mode 0, step 2 in mode 1, step 3 in mode 0; five points.
+        let r = Run { points: vec![p(0.0), p(1.0), p(2.0), p(3.0), p(4.0)], modes: vec![0, 0, 1, 0], violated: false };
+        let xs = |pieces: Vec<Vec<(f64, f64)>>| -> Vec<Vec<f64>> {
+            pieces.into_iter().map(|q| q.into_iter().map(|v| v.0).collect()).collect()
+        };
+        assert_eq!(xs(r.pieces(None)), vec![vec![0.0, 1.0, 2.0, 3.0, 4.0]]);
+        assert_eq!(xs(r.pieces(Some(0))), vec![vec![0.0, 1.0, 2.0], vec![3.0, 4.0]]);
+        assert_eq!(xs(r.pieces(Some(1))), vec![vec![2.0, 3.0]]);
+        assert!(r.pieces(Some(2)).is_empty());
+        // A point that is not finite breaks the line.
+        let gap = Run { points: vec![p(0.0), p(1.0), None, p(3.0), p(4.0)], modes: vec![], violated: false };
+        assert_eq!(xs(gap.pieces(None)), vec![vec![0.0, 1.0], vec![3.0, 4.0]]);
     }
 }

@@ -621,7 +621,12 @@ impl Loop {
             b.rob[l] = f64::INFINITY;
         }
         if let Some(r) = records.as_deref_mut() {
-            r.iter_mut().for_each(|r| *r = Record::default());
+            // Emptied, not replaced: a batch's records are reused without reallocating.
+            for r in r.iter_mut() {
+                r.times.clear();
+                r.states.clear();
+                r.modes.clear();
+            }
         }
         let h = self.period;
         // A reach obligation past the horizon extends the simulation to its step.

@@ -3,8 +3,9 @@
 //! - [`Loop`]: a plan compiled once (expressions to flat programs over a
 //!   structure-of-arrays register file, networks in batched form, the flow classified as
 //!   polynomial in time or integrated by RK4 with step doubling per trajectory).
-//! - [`sample_block`] / [`simulate_command`]: deterministic sampling of a verify block
-//!   across rayon's threads; the `simulate` command; the trajectory file.
+//! - [`sample_block`] / [`sample_block_into`]: deterministic sampling of a verify block
+//!   across rayon's threads (with a [`PathSink`] per job that sees every trajectory); the
+//!   trajectory file of `hnnc simulate` (the command is `driver::simulate`).
 //! - [`falsify`] / [`falsify_loop`]: sampling plus local search for the engine, confirmed
 //!   by plain re-simulation.
 //!
@@ -30,6 +31,9 @@ pub use closed::{
 };
 pub use falsify::{Budget, Counterexample, MAX_VALIDATIONS, Proof, Search, Validator, falsify, falsify_loop};
 pub use prog::{CompileError, LANES, mid};
-pub use run::{BlockStats, Found, MAX_WRITTEN, Sampled, load_networks, replay, sample_block, simulate_command};
+pub use run::{
+    BlockStats, Found, MAX_WRITTEN, PathSink, Sampled, TrajBlock, load_networks, replay, sample_block,
+    sample_block_into, trajectory_block, trajectory_file, violated_set,
+};
 pub use sample::{MAX_CORNER_AXES, Sampler, splitmix64, uniform};
 pub use sets::{Set, poly_times, roots_in};

@@ -1,5 +1,6 @@
-//! Sampling a whole verify block in parallel, the `simulate` command, and the
-//! trajectory file.
+//! Sampling a whole verify block in parallel (with a sink per job for what needs every
+//! trajectory, such as the density figure), and the trajectory file of `hnnc simulate`
+//! (the command itself is `driver::simulate`).
 
 use super::closed::{DIVERGED, DONE, Kind, Loop, Record, Steps, VIOLATED, Violation};
 use super::prog::LANES;
@@ -7,8 +8,6 @@ use super::sample::Sampler;
 use crate::plan::ReachPlan;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::path::Path;
-use std::process::ExitCode;
 
 /// Trajectories per block written to `--out`.
 pub const MAX_WRITTEN: usize = 100;
@@ -82,10 +81,44 @@ impl BlockStats {
     }
 }
 
+/// What a sampling pass does with each trajectory besides the statistics (the density
+/// figure of `hnnc simulate --plot`): one sink per rayon job, combined by `merge`. For
+/// the result to be the same with any thread count, `path` must depend on its arguments
+/// only and `merge` must be order-independent (sums, minima, the smallest indices).
+pub trait PathSink: Send + Sized {
+    /// Whether the records are needed (trajectories are recorded only then).
+    fn wants_paths(&self) -> bool;
+    /// One trajectory: its sample index, its record (the state at every control step, then
+    /// the last state: goal, horizon or violation point) and its violation.
+    fn path(&mut self, index: u64, record: &Record, violation: Option<&Violation>);
+    fn merge(self, other: Self) -> Self;
+}
+
+/// No sink: statistics only.
+impl PathSink for () {
+    fn wants_paths(&self) -> bool {
+        false
+    }
+    fn path(&mut self, _: u64, _: &Record, _: Option<&Violation>) {}
+    fn merge(self, _: ()) {}
+}
+
 /// Simulates `samples` trajectories of the loop (sample order of [`Sampler`]), in
 /// batches of [`LANES`] spread over rayon's threads. Deterministic for a seed: the result
 /// does not depend on the thread count.
 pub fn sample_block(lp: &Loop, samples: u64, seed: u64, keep: usize) -> BlockStats {
+    sample_block_into(lp, samples, seed, keep, &|| ()).0
+}
+
+/// [`sample_block`], also feeding every trajectory to a sink made by `sink` (one per
+/// rayon job); memory does not grow with `samples` beyond what the sinks keep.
+pub fn sample_block_into<S: PathSink>(
+    lp: &Loop,
+    samples: u64,
+    seed: u64,
+    keep: usize,
+    sink: &(dyn Fn() -> S + Sync),
+) -> (BlockStats, S) {
     let sampler = Sampler::new(lp.sample_box.clone(), seed);
     let dim = sampler.dim();
     let nb = samples.div_ceil(LANES as u64);
@@ -93,15 +126,18 @@ pub fn sample_block(lp: &Loop, samples: u64, seed: u64, keep: usize) -> BlockSta
     (0..nb)
         .into_par_iter()
         .fold(
-            || (lp.batch(), vec![0.0; LANES * dim], BlockStats::empty(nmodes)),
-            |(mut b, mut starts, mut acc), bi| {
+            || (lp.batch(), vec![0.0; LANES * dim], BlockStats::empty(nmodes), sink(), Vec::new()),
+            |(mut b, mut starts, mut acc, mut out, mut recs), bi| {
                 let first = bi * LANES as u64;
                 let n = ((samples - first) as usize).min(LANES);
                 for l in 0..n {
                     sampler.point(first + l as u64, &mut starts[l * dim..(l + 1) * dim]);
                 }
-                let mut recs = if (first as usize) < keep { Some(vec![Record::default(); LANES]) } else { None };
-                lp.run(&mut b, &starts[..n * dim], n, false, recs.as_deref_mut());
+                let record = (first as usize) < keep || out.wants_paths();
+                if record && recs.is_empty() {
+                    recs = vec![Record::default(); LANES];
+                }
+                lp.run(&mut b, &starts[..n * dim], n, false, if record { Some(&mut recs[..]) } else { None });
                 acc.samples += n as u64;
                 for l in 0..n {
                     match b.status[l] {
@@ -127,25 +163,29 @@ pub fn sample_block(lp: &Loop, samples: u64, seed: u64, keep: usize) -> BlockSta
                         *c += (b.used[l] >> m) & 1;
                     }
                 }
-                if let Some(recs) = recs {
-                    for (l, record) in recs.into_iter().enumerate().take(n) {
+                if record {
+                    for (l, rec) in recs.iter().enumerate().take(n) {
                         let index = first + l as u64;
+                        let violation = if b.status[l] == VIOLATED { b.violation[l].as_ref() } else { None };
+                        if out.wants_paths() {
+                            out.path(index, rec, violation);
+                        }
                         if (index as usize) < keep {
                             acc.kept.push(Sampled {
                                 index,
                                 start: starts[l * dim..(l + 1) * dim].to_vec(),
-                                record,
+                                record: rec.clone(),
                                 violation: b.violation[l].clone(),
                                 diverged: b.diverged[l],
                             });
                         }
                     }
                 }
-                (b, starts, acc)
+                (b, starts, acc, out, recs)
             },
         )
-        .map(|(_, _, acc)| acc)
-        .reduce(|| BlockStats::empty(nmodes), BlockStats::merge)
+        .map(|(_, _, acc, out, _)| (acc, out))
+        .reduce(|| (BlockStats::empty(nmodes), sink()), |(a, x), (b, y)| (a.merge(b), x.merge(y)))
 }
 
 /// Re-simulates one start alone, recording it.
@@ -174,7 +214,7 @@ struct TrajFile {
 }
 
 #[derive(Debug, Serialize)]
-struct TrajBlock {
+pub struct TrajBlock {
     planner: String,
     scenario: String,
     states: Vec<String>,
@@ -235,111 +275,14 @@ pub fn load_networks(plan: &ReachPlan) -> Result<Vec<crate::nn::Network>, String
         .collect()
 }
 
-fn fmt_point(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
-    format!("[{}]", parts.join(", "))
+/// The trajectory file (`--out`, `docs/simulation.md`) of the blocks sampled from `spec`.
+pub fn trajectory_file(spec: &str, blocks: Vec<TrajBlock>) -> Result<String, String> {
+    let file = TrajFile { format: "hnnc-trajectories", version: 1, spec: spec.to_string(), blocks };
+    serde_json::to_string_pretty(&file).map(|t| t + "\n").map_err(|e| format!("cannot serialise the trajectories: {e}"))
 }
 
-/// `hnnc simulate SPEC --samples N [--seed S] [--only NAME] [--out FILE]`: samples every
-/// verify block (or the one whose planner, scenario or `planner on scenario` is NAME).
-/// Exit 1 when a block has a violation, 0 otherwise, 2 when the spec has errors or
-/// cannot be simulated.
-pub fn simulate_command(spec: &Path, samples: u64, seed: u64, only: Option<&str>, out: Option<&Path>) -> ExitCode {
-    use crate::diag::render_terminal;
-    use std::io::IsTerminal;
-    const SPEC_ERRORS: u8 = 2;
-    let checked = crate::check::check_file(spec, &crate::check::DiskFiles, &crate::check::Options::from_env());
-    if !checked.diagnostics.is_empty() {
-        let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-        eprint!("{}", render_terminal(&checked.sources, &checked.diagnostics, colour));
-    }
-    if checked.has_errors() {
-        let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
-        eprintln!("error: {errors} error(s), {} warning(s); nothing was simulated", checked.diagnostics.len() - errors);
-        return ExitCode::from(SPEC_ERRORS);
-    }
-    let plans = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
-    let selected = match crate::plan::select(&plans.plans, only, spec) {
-        Ok(s) if !s.is_empty() => s,
-        Ok(_) => {
-            eprintln!("error: `{}` has no verify block", spec.display());
-            return ExitCode::from(SPEC_ERRORS);
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(SPEC_ERRORS);
-        }
-    };
-    let mut any = false;
-    let mut blocks = Vec::new();
-    for plan in selected {
-        let name = format!("{} on {}", plan.planner, plan.scenario);
-        let lp = match load_networks(plan).and_then(|n| Loop::new(plan, &n).map_err(|e| e.to_string())) {
-            Ok(lp) => lp,
-            Err(e) => {
-                eprintln!("error: `{name}`: {e}");
-                return ExitCode::from(SPEC_ERRORS);
-            }
-        };
-        let keep = if out.is_some() { MAX_WRITTEN } else { 0 };
-        let t0 = std::time::Instant::now();
-        let stats = sample_block(&lp, samples, seed, keep);
-        let secs = t0.elapsed().as_secs_f64();
-        any |= stats.violations > 0;
-        let sampler = Sampler::new(lp.sample_box.clone(), seed);
-        println!("{name}");
-        println!("  integration: {}", lp.integration_used(&stats.steps));
-        println!(
-            "  samples: {} (corners {}, then the centre, then uniform with seed {seed})",
-            stats.samples,
-            sampler.corners.min(stats.samples)
-        );
-        println!("  violations: {}; goals reached: {}; diverged: {}", stats.violations, stats.goals, stats.diverged);
-        if let Some(f) = &stats.first {
-            let (kind, set) = violated_set(&lp, f.violation.kind);
-            let (initial, params) = f.start.split_at(lp.states);
-            let p = if params.is_empty() { String::new() } else { format!(", parameters {}", fmt_point(params)) };
-            println!(
-                "  first counterexample: sample {}, initial {}{p}: {kind} `{set}` at t = {} s, state {}",
-                f.index,
-                fmt_point(initial),
-                f.violation.at,
-                fmt_point(&f.violation.state)
-            );
-        }
-        if !lp.mode_names.is_empty() {
-            let m: Vec<String> = lp.mode_names.iter().zip(&stats.modes).map(|(n, c)| format!("{n} {c}")).collect();
-            println!("  modes (trajectories that used each): {}", m.join(", "));
-        }
-        println!(
-            "  throughput: {:.3e} trajectories/s ({} in {:.3} s, {} threads)",
-            stats.samples as f64 / secs.max(1e-9),
-            stats.samples,
-            secs,
-            rayon::current_num_threads()
-        );
-        if out.is_some() {
-            blocks.push(trajectory_block(&lp, plan, &stats, samples, seed));
-        }
-    }
-    if let Some(path) = out {
-        let file = TrajFile { format: "hnnc-trajectories", version: 1, spec: spec.display().to_string(), blocks };
-        let text = match serde_json::to_string_pretty(&file) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("error: cannot serialise the trajectories: {e}");
-                return ExitCode::from(SPEC_ERRORS);
-            }
-        };
-        if let Err(e) = std::fs::write(path, text + "\n") {
-            eprintln!("error: cannot write `{}`: {e}", path.display());
-            return ExitCode::from(SPEC_ERRORS);
-        }
-    }
-    if any { ExitCode::from(1) } else { ExitCode::SUCCESS }
-}
-
-fn trajectory_block(lp: &Loop, plan: &ReachPlan, stats: &BlockStats, samples: u64, seed: u64) -> TrajBlock {
+/// One block of the trajectory file: its names, counts and kept trajectories.
+pub fn trajectory_block(lp: &Loop, plan: &ReachPlan, stats: &BlockStats, samples: u64, seed: u64) -> TrajBlock {
     TrajBlock {
         planner: plan.planner.clone(),
         scenario: plan.scenario.clone(),

@@ -37,6 +37,24 @@ fn plans(name: &str, spec: &str, nets: &[(&str, String)]) -> (PathBuf, Vec<Reach
     (path, file.plans)
 }
 
+/// `hnnc simulate` (now in the driver) with the arguments the tests use.
+fn simulate_command(
+    spec: &std::path::Path,
+    samples: u64,
+    seed: u64,
+    only: Option<&str>,
+    out: Option<&std::path::Path>,
+) -> std::process::ExitCode {
+    let args = crate::driver::SimulateArgs {
+        samples,
+        seed,
+        only: only.map(String::from),
+        out: out.map(std::path::Path::to_path_buf),
+        ..Default::default()
+    };
+    crate::driver::simulate(spec, &args)
+}
+
 fn compile(plan: &ReachPlan) -> Loop {
     let nets = load_networks(plan).unwrap();
     Loop::new(plan, &nets).unwrap()
