@@ -87,7 +87,8 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), w: f64, h: f64) -> Option<((f64, f
 /// Every cell the segment `a`-`b` (grid units, inside the grid) passes through, in order
 /// (Amanatides and Woo's traversal); always ends in `b`'s cell.
 fn segment_cells(a: (f64, f64), b: (f64, f64), nx: usize, ny: usize, mut visit: impl FnMut(usize, usize)) {
-    let cell = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+    // Points are inside the grid: truncation is the floor (and a rounding below 0 is 0).
+    let cell = |v: f64, n: usize| (v as usize).min(n - 1);
     let (mut i, mut j) = (cell(a.0, nx), cell(a.1, ny));
     let (ie, je) = (cell(b.0, nx), cell(b.1, ny));
     visit(i, j);
@@ -104,12 +105,13 @@ fn segment_cells(a: (f64, f64), b: (f64, f64), nx: usize, ny: usize, mut visit: 
     };
     let (mut tx, mut ty) = (next(a.0, i, dx), next(a.1, j, dy));
     let (ddx, ddy) = (1.0 / dx.abs(), 1.0 / dy.abs());
+    let (di, dj) = (if ie > i { 1 } else { usize::MAX }, if je > j { 1 } else { usize::MAX });
     for _ in 0..ie.abs_diff(i) + je.abs_diff(j) {
         if (tx < ty && i != ie) || j == je {
-            i = if ie > i { i + 1 } else { i - 1 };
+            i = i.wrapping_add(di);
             tx += ddx;
         } else {
-            j = if je > j { j + 1 } else { j - 1 };
+            j = j.wrapping_add(dj);
             ty += ddy;
         }
         visit(i, j);
