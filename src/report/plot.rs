@@ -152,21 +152,24 @@ struct Run {
 impl Run {
     /// The polylines of the steps in mode `only` (all of it for `None`).
     fn pieces(&self, only: Option<usize>) -> Vec<Vec<(f64, f64)>> {
+        // A mode's piece needs a step; the whole run may be a single point.
+        let keep = |c: &[(f64, f64)]| c.len() >= 2 || (only.is_none() && !c.is_empty());
         let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
         let mut cur: Vec<(f64, f64)> = Vec::new();
         for (k, p) in self.points.iter().enumerate() {
             if let Some(p) = p {
                 cur.push(*p);
             }
+            // The step from point k on is in the mode (or a gap ends the piece).
             let next_in = only.is_none_or(|m| self.modes.get(k) == Some(&m));
             if p.is_none() || !next_in {
-                if cur.len() >= 2 || (only.is_none() && !cur.is_empty()) {
-                    out.push(std::mem::take(&mut cur));
+                let piece = std::mem::take(&mut cur);
+                if keep(&piece) {
+                    out.push(piece);
                 }
-                cur.clear();
             }
         }
-        if !cur.is_empty() && (cur.len() >= 2 || only.is_none()) {
+        if keep(&cur) {
             out.push(cur);
         }
         out
