@@ -176,7 +176,10 @@ fn the_command_writes_one_figure_per_block() {
     let f = figs.display().to_string();
     let out = hnnc(&["simulate", "specs/left_turn.hnn", "--samples", "2000", "--plot", &f, "--axes", "p1,t"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    // Exit 1: the single planner collides on the common set (by design, docs/case-studies.md).
+    assert_eq!(out.status.code(), Some(1), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    let common = std::fs::read_to_string(figs.join("Single_on_CommonFixed_density.svg")).unwrap_or_default();
+    assert!(common.contains("Single on CommonFixed: 2000 samples") && !common.contains(", 0 violations"));
     for name in ["Single_on_SingleWindow", "Hierarchical_on_FixedWindow", "Hierarchical_on_ShrinkingWindow"] {
         let path = figs.join(format!("{name}_density.svg"));
         let svg = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
