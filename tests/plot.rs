@@ -310,12 +310,27 @@ fn one_panel_per_mode() {
     assert!(!left.is_empty() && left.iter().all(|x| *x < 560.0), "mode left in the first panel: {left:?}");
     assert!(!right.is_empty() && right.iter().all(|x| (560.0..1120.0).contains(x)), "{right:?}");
     assert_eq!(count_text(&svg, "unsafe middle"), 1, "the sets once in the legend");
-    // The left turn's three modes, two of them never selected; a single planner: one chart.
-    let out = hnnc(&["verify", "specs/left_turn.hnn", "--quiet", "--plot", &f, "--panels", "modes", "--axes", "p1,t"]);
-    assert_eq!(out.status.code(), Some(0));
+    // The left turn's three modes, two of them never selected on the paper's fixed-window
+    // set (proceed only); a single planner: one chart.
+    for block in ["Hierarchical on FixedWindow", "Single on SingleWindow"] {
+        let out = hnnc(&[
+            "verify",
+            "specs/left_turn.hnn",
+            "--quiet",
+            "--only",
+            block,
+            "--plot",
+            &f,
+            "--panels",
+            "modes",
+            "--axes",
+            "p1,t",
+        ]);
+        assert_eq!(out.status.code(), Some(0));
+    }
     let svg = std::fs::read_to_string(dir.join("figs/Hierarchical_on_FixedWindow.svg")).unwrap();
     assert!(svg.contains("width=\"1980\""));
-    for caption in ["mode stop (no reachable set)", "mode yield", "mode proceed (no reachable set)"] {
+    for caption in ["mode stop (no reachable set)", "mode yield (no reachable set)", "mode proceed"] {
         assert_eq!(count_text(&svg, caption), 1, "{caption}");
     }
     let single = std::fs::read_to_string(dir.join("figs/Single_on_SingleWindow.svg")).unwrap();

@@ -25,8 +25,8 @@ use crate::nn::Network;
 use crate::nn::bounds::Method;
 use crate::numeric::{self, FlowSettings, Interval};
 use crate::plan::ReachPlan;
-// Human text rounds its numbers (`report::num`); the JSON keeps them exact.
-use crate::report::num;
+// Human text rounds its numbers (`numeric::show`); the JSON keeps them exact.
+use crate::numeric::show as num;
 use crate::sim::{Budget, Counterexample, Loop, Proof, Search, falsify_loop};
 use std::collections::BTreeMap;
 use std::fmt;

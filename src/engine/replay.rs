@@ -61,7 +61,7 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
             return Err(format!(
                 "the validated trajectory may be inside goal `{}` at t = {} s, where it would end",
                 g.name,
-                crate::report::num::value(t.mid())
+                crate::numeric::show::value(t.mid())
             ));
         }
         let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params);
@@ -69,7 +69,7 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
         let [m] = modes.as_slice() else {
             return Err(format!(
                 "the behavior layer's choice at t = {} s is not decided by the enclosure",
-                crate::report::num::value(t.mid())
+                crate::numeric::show::value(t.mid())
             ));
         };
         mode = *m;

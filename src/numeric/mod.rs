@@ -12,6 +12,7 @@
 pub mod flow;
 pub mod interval;
 pub mod rounding;
+pub mod show;
 pub mod taylor;
 
 pub use flow::{

@@ -4,7 +4,8 @@
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
 pub mod answer;
-pub mod num;
+/// Rounded numbers in human text live below every stage that writes text.
+pub use crate::numeric::show as num;
 pub mod plot;
 
 use crate::check::model::Expectation;
