@@ -174,5 +174,5 @@ fn main() {
         _ => format!("{text}\n{new}\n"),
     };
     std::fs::write(&doc, out).expect("write docs/case-studies.md");
-    println!("{}", table(&rows, samples, limit));
+    println!("{new}");
 }

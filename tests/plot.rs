@@ -27,6 +27,15 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// `verify --plot FIGS --axes p1,t` of one block of the left turn (`--only`: the spec's
+/// common-set blocks take minutes), with `extra` arguments.
+fn left_turn_block(block: &str, figs: &Path, extra: &[&str]) -> std::process::Output {
+    let f = figs.display().to_string();
+    let mut args = vec!["verify", "specs/left_turn.hnn", "--quiet", "--only", block, "--plot", &f, "--axes", "p1,t"];
+    args.extend(extra);
+    hnnc(&args)
+}
+
 /// Runs `verify --plot` (and `--report`) on `spec`; returns the report and the figures.
 fn verify_plot(spec: &str, axes: Option<&str>, code: i32, name: &str) -> (Report, PathBuf) {
     let dir = out_dir(name);
@@ -212,20 +221,8 @@ fn a_set_that_changes_with_updates_is_drawn_per_phase() {
     let figs = dir.join("figs");
     for block in ["Hierarchical on ShrinkingWindow", "Hierarchical on FixedWindow"] {
         let report = dir.join("report.json");
-        let (r, f) = (report.display().to_string(), figs.display().to_string());
-        let out = hnnc(&[
-            "verify",
-            "specs/left_turn.hnn",
-            "--quiet",
-            "--only",
-            block,
-            "--report",
-            &r,
-            "--plot",
-            &f,
-            "--axes",
-            "p1,t",
-        ]);
+        let r = report.display().to_string();
+        let out = left_turn_block(block, &figs, &["--report", &r]);
         assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
         let report: Report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
         check_figure(&report, &figs);
@@ -313,19 +310,7 @@ fn one_panel_per_mode() {
     // The left turn's three modes, two of them never selected on the paper's fixed-window
     // set (proceed only); a single planner: one chart.
     for block in ["Hierarchical on FixedWindow", "Single on SingleWindow"] {
-        let out = hnnc(&[
-            "verify",
-            "specs/left_turn.hnn",
-            "--quiet",
-            "--only",
-            block,
-            "--plot",
-            &f,
-            "--panels",
-            "modes",
-            "--axes",
-            "p1,t",
-        ]);
+        let out = left_turn_block(block, &dir.join("figs"), &["--panels", "modes"]);
         assert_eq!(out.status.code(), Some(0));
     }
     let svg = std::fs::read_to_string(dir.join("figs/Hierarchical_on_FixedWindow.svg")).unwrap();

@@ -199,6 +199,30 @@ impl Report<'_> {
     }
 }
 
+/// `engine::verify` of one plan with the harness's time limit, counted in `out` (blocks,
+/// verdicts, engine time).
+fn verify_counted(
+    plan: &ReachPlan,
+    nets: &[hnnc::nn::Network],
+    cfg: &Config,
+    out: &mut Outcome,
+) -> engine::BlockResult {
+    let t0 = Instant::now();
+    let res = engine::verify(
+        plan,
+        nets,
+        engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, flowpipe_always: false },
+    );
+    out.engine_s += t0.elapsed().as_secs_f64();
+    out.blocks += 1;
+    match res.verdict {
+        Verdict::Safe => out.safe += 1,
+        Verdict::Unsafe => out.unsafe_ += 1,
+        Verdict::Unknown => out.unknown += 1,
+    }
+    res
+}
+
 /// Verifies every plan and checks the answers; `seed` picks the sampled starts.
 pub fn check_plans(plans: &[ReachPlan], seed: u64, cfg: &Config, out: &mut Outcome) {
     for (b, plan) in plans.iter().enumerate() {
@@ -210,19 +234,7 @@ pub fn check_plans(plans: &[ReachPlan], seed: u64, cfg: &Config, out: &mut Outco
                 continue;
             }
         };
-        let t0 = Instant::now();
-        let res = engine::verify(
-            plan,
-            &nets,
-            engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, flowpipe_always: false },
-        );
-        rep.out.engine_s += t0.elapsed().as_secs_f64();
-        rep.out.blocks += 1;
-        match res.verdict {
-            Verdict::Safe => rep.out.safe += 1,
-            Verdict::Unsafe => rep.out.unsafe_ += 1,
-            Verdict::Unknown => rep.out.unknown += 1,
-        }
+        let res = verify_counted(plan, &nets, cfg, rep.out);
         let sim = match Sim::new(plan) {
             Ok(s) => s,
             Err(e) => {
@@ -693,19 +705,7 @@ pub fn run_boundary(seed: u64, cfg: &Config) -> Outcome {
     for plan in &plans {
         let mut rep = Report { block: block_name(plan), out: &mut out, counts: Vec::new() };
         let Ok(nets) = hnnc::sim::load_networks(plan) else { continue };
-        let t0 = Instant::now();
-        let res = engine::verify(
-            plan,
-            &nets,
-            engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, flowpipe_always: false },
-        );
-        rep.out.engine_s += t0.elapsed().as_secs_f64();
-        rep.out.blocks += 1;
-        match res.verdict {
-            Verdict::Safe => rep.out.safe += 1,
-            Verdict::Unsafe => rep.out.unsafe_ += 1,
-            Verdict::Unknown => rep.out.unknown += 1,
-        }
+        let res = verify_counted(plan, &nets, cfg, rep.out);
         let wrong = match (case.forbidden, res.verdict) {
             (super::boundary::Forbidden::Safe, Verdict::Safe) => {
                 Some("SAFE, but the exact trajectory touches the closed unsafe set")
