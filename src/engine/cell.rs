@@ -5,7 +5,7 @@
 //! and checks every sub-step's enclosure against the sets.
 
 use super::lower::{Eval, saturate};
-use super::sets::{box_may_meet, may_meet, surely_inside, tau_piece, time_piece};
+use super::sets::{box_may_meet, contributions, may_meet, surely_inside, tau_piece, time_piece};
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
@@ -82,8 +82,14 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         step,
         time,
         branch: branch.to_vec(),
+        dim: ctx
+            .targets
+            .iter()
+            .find(|t| t.is_for(&why))
+            .and_then(|t| contributions(&t.set, x, cell.bounds.len()))
+            .and_then(|score| largest_open(&score, &cell.bounds))
+            .unwrap_or_else(|| split_dim(x, &cell.bounds)),
         why,
-        dim: split_dim(x, &cell.bounds),
     };
     let x0 = TaylorModel::from_box(&cell.bounds, ctx.order)
         .map_err(|e| fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[]))?;
@@ -513,9 +519,12 @@ pub fn split_dim(x: &[TaylorModel], cell: &[Interval]) -> usize {
     }
     let open: Vec<usize> = (0..d).filter(|&i| splittable(cell[i])).collect();
     let widest = open.iter().copied().max_by(|&a, &b| cell[a].width_up().total_cmp(&cell[b].width_up())).unwrap_or(0);
-    open.iter()
-        .copied()
-        .filter(|&i| score[i] > 0.0)
+    largest_open(&score, cell).unwrap_or(widest)
+}
+
+/// The splittable state of largest positive `score` (the first on ties), if any.
+fn largest_open(score: &[f64], cell: &[Interval]) -> Option<usize> {
+    (0..cell.len())
+        .filter(|&i| splittable(cell[i]) && score.get(i).is_some_and(|s| *s > 0.0))
         .max_by(|&a, &b| score[a].total_cmp(&score[b]).then(b.cmp(&a)))
-        .unwrap_or(widest)
 }

@@ -152,6 +152,15 @@ pub struct Target {
 }
 
 impl Target {
+    /// Whether `why` is this target's failure (so its set says which state to split).
+    pub fn is_for(&self, why: &Why) -> bool {
+        match (why, &self.window) {
+            (Why::UnsafeMet { set, .. }, None) => *set == self.set.name,
+            (Why::WindowMet { window, .. }, Some((w, _, _))) => window == w,
+            _ => false,
+        }
+    }
+
     /// Why a cell fails when its enclosure may meet this target during `time`.
     pub fn met(&self, time: Interval) -> Why {
         match &self.window {
@@ -164,24 +173,13 @@ impl Target {
 /// The unsafe sets, and for `expect window [a, b]` the window's avoided set with
 /// `a <= state <= b` added.
 fn targets(plan: &ReachPlan) -> Vec<Target> {
-    use crate::check::model::{Bounds, Expectation, LinearConstraint};
     let mut out: Vec<Target> = plan.setup.unsafe_sets.iter().map(|s| Target { set: s.clone(), window: None }).collect();
-    if let Some(Expectation::Window { window, lo, hi }) = &plan.settings.expect
-        && let Some(w) = plan.setup.windows.get(*window)
+    if let Some(crate::check::model::Expectation::Window { .. }) = &plan.settings.expect
+        && let Some((i, lo, hi)) = plan.queried_window()
     {
-        let n = plan.system.states.len();
-        let unit = |sign: f64| {
-            let mut c = vec![Bounds::point(0.0); n];
-            if let Some(slot) = c.get_mut(w.state) {
-                *slot = Bounds::point(sign);
-            }
-            c
-        };
-        let mut set = w.avoid.clone();
-        // lo <= x: -x <= -lo; x <= hi
-        set.constraints.push(LinearConstraint { coeffs: unit(-1.0), bound: Bounds::point(-lo), strict: false });
-        set.constraints.push(LinearConstraint { coeffs: unit(1.0), bound: Bounds::point(*hi), strict: false });
-        out.push(Target { set, window: Some((w.name.clone(), *lo, *hi)) });
+        let w = &plan.setup.windows[i];
+        let set = w.avoided_within(lo, hi, plan.system.states.len());
+        out.push(Target { set, window: Some((w.name.clone(), lo, hi)) });
     }
     out
 }

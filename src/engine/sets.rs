@@ -13,6 +13,12 @@ const LDB_ITERATIONS: usize = 4;
 /// intervals: for every point and every admissible coefficient value, the value is in the
 /// returned range.
 fn constraint_range(c: &LinearConstraint, x: &[TaylorModel], tight: bool) -> Option<Interval> {
+    let g = constraint_model(c, x)?;
+    Some(if tight { g.bound_ldb(LDB_ITERATIONS) } else { g.bound() })
+}
+
+/// `sum_i c_i x_i - b` as a Taylor model over the modelled set's variables.
+fn constraint_model(c: &LinearConstraint, x: &[TaylorModel]) -> Option<TaylorModel> {
     let like = x.first()?;
     let mut g =
         TaylorModel::constant(like.nvars(), like.order(), -Interval::from_bounds(c.bound.lo, c.bound.hi)).ok()?;
@@ -22,7 +28,36 @@ fn constraint_range(c: &LinearConstraint, x: &[TaylorModel], tight: bool) -> Opt
         }
         g = g.add(&xi.mul_interval(Interval::from_bounds(ci.lo, ci.hi))).ok()?;
     }
-    Some(if tight { g.bound_ldb(LDB_ITERATIONS) } else { g.bound() })
+    Some(g)
+}
+
+/// Per cell variable (the first `d` variables of the models), its share of the range of
+/// the set's constraint that is nearest to being proved violated (the largest lower bound
+/// relative to its width): the magnitudes of the terms that contain it. Bisecting the
+/// largest is what can separate the modelled set from `set`; weighing the states' own
+/// ranges instead lets a state that is already a sliver (but the only term of its own
+/// model) draw every split.
+pub fn contributions(set: &SetPlan, x: &[TaylorModel], d: usize) -> Option<Vec<f64>> {
+    let nearest = set
+        .constraints
+        .iter()
+        .filter_map(|c| {
+            let g = constraint_model(c, x)?;
+            let r = g.bound();
+            let w = r.width_up();
+            (w > 0.0 && w.is_finite()).then(|| (r.lo() / w, g))
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))?
+        .1;
+    let mut score = vec![0.0f64; d];
+    for (exps, c) in nearest.poly().terms() {
+        for (i, e) in exps.iter().enumerate().take(d) {
+            if *e > 0 {
+                score[i] += c.abs();
+            }
+        }
+    }
+    Some(score)
 }
 
 /// Whether no point of the modelled set can satisfy `c` (for any admissible coefficients).

@@ -140,6 +140,39 @@ pub struct WindowPlan {
     pub avoid: SetPlan,
 }
 
+impl WindowPlan {
+    /// The avoided set restricted to `lo <= state <= hi`: the states that refute a window
+    /// `[lo, hi]` (over `n` states).
+    pub fn avoided_within(&self, lo: f64, hi: f64, n: usize) -> SetPlan {
+        use crate::check::model::Bounds;
+        let unit = |sign: f64| {
+            let mut c = vec![Bounds::point(0.0); n];
+            if let Some(slot) = c.get_mut(self.state) {
+                *slot = Bounds::point(sign);
+            }
+            c
+        };
+        let mut set = self.avoid.clone();
+        // lo <= x: -x <= -lo; x <= hi
+        set.constraints.push(LinearConstraint { coeffs: unit(-1.0), bound: Bounds::point(-lo), strict: false });
+        set.constraints.push(LinearConstraint { coeffs: unit(1.0), bound: Bounds::point(hi), strict: false });
+        set
+    }
+}
+
+impl ReachPlan {
+    /// The window range a block's expectation names, `expect window [a, b]` or `expect no
+    /// window [a, b]`: its window's index and the range.
+    pub fn queried_window(&self) -> Option<(usize, f64, f64)> {
+        match &self.settings.expect {
+            Some(Expectation::Window { window, lo, hi }) => Some((*window, *lo, *hi)),
+            Some(Expectation::NoWindow { window, holding: Some([lo, hi]) }) => Some((*window, *lo, *hi)),
+            _ => None,
+        }
+        .filter(|(w, _, _)| *w < self.setup.windows.len())
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioPlan {
     /// One range per state (each end the interval holding its exact value).
