@@ -61,9 +61,17 @@ fn scratch(root: &Path, seed: u64) -> PathBuf {
     dir
 }
 
-/// The violations line of `hnnc simulate` for one block: `violations: N; ...`.
+/// The samples that violate, from `hnnc simulate`'s output for one block: for a window
+/// query (`window NAME [a, b]: N trajectories meet its avoided set there`) those that meet
+/// the avoided set inside the queried range, otherwise `violations: N; ...`.
 fn violations(out: &str) -> Option<u64> {
-    out.lines().find_map(|l| l.trim().strip_prefix("violations: ")?.split(';').next()?.trim().parse().ok())
+    let window = out.lines().find_map(|l| {
+        let l = l.trim().strip_prefix("window `")?;
+        l.split("]: ").nth(1)?.split(' ').next()?.parse().ok()
+    });
+    window.or_else(|| {
+        out.lines().find_map(|l| l.trim().strip_prefix("violations: ")?.split(';').next()?.trim().parse().ok())
+    })
 }
 
 fn run_seed(root: &Path, seed: u64, samples: u64, limit: f64, rows: &mut Vec<Row>) {
@@ -133,7 +141,9 @@ fn table(rows: &[Row], samples: u64, limit: f64) -> String {
         s,
         "Measured {date} at `{rev}` on 2 cores: `hnnc train --seed S`, then `hnnc verify --time-limit {limit}` \
          and `hnnc simulate --samples {samples}` per block. Seed 1 is the committed networks. Modes: the modes \
-         among the flowpipe's branches (`-`: no flowpipe, as after an early counterexample).\n"
+         among the flowpipe's branches (`-`: no flowpipe, as after an early counterexample). Violating samples: \
+         those that enter an unsafe set, or for a window query (merging) those that meet the window's avoided \
+         set inside the queried range.\n"
     );
     let _ = writeln!(s, "| seed | spec | block | answer | modes in the flowpipe | violating samples | time (s) |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|");

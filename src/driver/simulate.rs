@@ -33,6 +33,16 @@ fn fmt_point(v: &[f64]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
+/// How many of the block's sampled trajectories (the same starts) meet window `i`'s
+/// avoided set with its state in `[lo, hi]`: the samples that refute `expect window [lo,
+/// hi]` (and support `expect no window [lo, hi]`), checked as an unsafe set is.
+fn window_hits(plan: &ReachPlan, i: usize, lo: f64, hi: f64, samples: u64, seed: u64) -> Result<u64, String> {
+    let mut query = plan.clone();
+    query.setup.unsafe_sets = vec![plan.setup.windows[i].avoided_within(lo, hi, plan.system.states.len())];
+    let lp = load_networks(&query).and_then(|n| Loop::new(&query, &n).map_err(|e| e.to_string()))?;
+    Ok(sample_block(&lp, samples, seed, 0).violations)
+}
+
 pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
     use crate::diag::render_terminal;
     use std::io::IsTerminal;
@@ -109,6 +119,15 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
                 f.violation.at,
                 fmt_point(&f.violation.state)
             );
+        }
+        if let Some((i, lo, hi)) = plan.queried_window() {
+            match window_hits(plan, i, lo, hi, samples, seed) {
+                Ok(n) => println!(
+                    "  window `{}` [{lo}, {hi}]: {n} trajectories meet its avoided set there",
+                    plan.setup.windows[i].name
+                ),
+                Err(e) => return fail(format!("`{name}`: {e}")),
+            }
         }
         if !lp.mode_names.is_empty() {
             let m: Vec<String> = lp.mode_names.iter().zip(&stats.modes).map(|(n, c)| format!("{n} {c}")).collect();
