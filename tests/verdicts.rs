@@ -74,22 +74,20 @@ fn printed_intervals(text: &str) -> Vec<[f64; 2]> {
 #[test]
 fn merge_single_reads_no_window() {
     let dir = temp_dir("merge");
-    let (out, results) = verify(Path::new("specs/highway_merging.hnn"), &dir, &["--only", "MergeSingle"]);
+    let (out, results) = verify(Path::new("specs/highway_merging.hnn"), &dir, &["--only", "MergeSingle on CommonRamp"]);
     assert_eq!(out.status.code(), Some(3), "NO WINDOW is no SAFE answer: {}", stdout(&out));
     let r = &results[0];
     assert_eq!(r["verdict"], "unknown");
     assert_eq!(r["answer"], "no window");
-    assert_eq!(r["met"], Value::Bool(true), "`expect no window [80, 110]` is met by NO WINDOW");
+    assert_eq!(r["met"], Value::Bool(true), "`expect no window [140, 150]` is met by NO WINDOW");
     let reason = r["reason"].as_str().unwrap_or("");
-    assert!(reason.starts_with("no certified window of `merge_at` holds [80, 110]; certified: [0, 20.8]"), "{reason}");
-    // The certified window stays in the report, in full precision.
-    let w = r["windows"][0].as_array().map(|w| (w[0].as_f64(), w[1].as_f64()));
-    assert!(matches!(w, Some((Some(lo), Some(hi))) if lo == 0.0 && hi > 20.8 && hi < 20.81), "{}", r["windows"]);
+    assert!(reason.starts_with("no certified window of `merge_at` holds [140, 150]; certified: none"), "{reason}");
+    assert_eq!(r["windows"].as_array().map(Vec::len), Some(0), "no window is certified: {}", r["windows"]);
     let text = stdout(&out);
-    let row = text.lines().find(|l| l.starts_with("MergeSingle on Truck ")).unwrap_or("");
-    assert!(row.contains(" NO WINDOW ") && row.contains("no window [80, 110]") && row.contains(" yes "), "{text}");
-    assert!(text.contains("MergeSingle on Truck: NO WINDOW: no certified window"), "{text}");
-    assert!(text.contains("safe windows of `merge_at`: [0, 20.8]\n"), "{text}");
+    let row = text.lines().find(|l| l.starts_with("MergeSingle on CommonRamp ")).unwrap_or("");
+    assert!(row.contains(" NO WINDOW ") && row.contains("no window [140, 150]") && row.contains(" yes "), "{text}");
+    assert!(text.contains("MergeSingle on CommonRamp: NO WINDOW: no certified window"), "{text}");
+    assert!(text.contains("safe windows of `merge_at`: none certified\n"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
