@@ -22,6 +22,10 @@ pub(super) struct Scope {
     pub behavior: Option<(String, usize, Vec<Expr>)>,
     /// Parameters stand for their whole range (sets: the coefficient is an interval).
     pub param_ranges: bool,
+    /// The system's disturbances may be read (derivatives only).
+    pub disturbances: bool,
+    /// The planner's noise names and units (planner expressions only).
+    pub noises: Vec<(String, Option<Unit>)>,
     /// `a constant`, `a derivative`, `the planner`, `a set`, ...
     pub what: &'static str,
     /// Code for names that are not allowed here.
@@ -44,6 +48,8 @@ impl Scope {
             networks: false,
             behavior: None,
             param_ranges: false,
+            disturbances: false,
+            noises: Vec::new(),
             what,
             not_allowed,
             conditionals: false,
@@ -60,6 +66,8 @@ impl Scope {
             networks: false,
             behavior: None,
             param_ranges: false,
+            disturbances: false,
+            noises: Vec::new(),
             what,
             not_allowed: Code::NonConstant,
             conditionals: false,
@@ -72,6 +80,7 @@ enum SysVar {
     State(usize),
     Input(usize),
     Param(usize),
+    Disturbance(usize),
 }
 
 impl Checker<'_> {
@@ -402,7 +411,10 @@ impl Checker<'_> {
         if let Some(i) = sys.inputs.iter().position(|v| v.var.name == name) {
             return Some(SysVar::Input(i));
         }
-        sys.params.iter().position(|v| v.var.name == name).map(SysVar::Param)
+        if let Some(i) = sys.params.iter().position(|v| v.var.name == name) {
+            return Some(SysVar::Param(i));
+        }
+        sys.disturbances.iter().position(|v| v.var.name == name).map(SysVar::Disturbance)
     }
 
     fn var_unit(&self, system: Option<usize>, v: &SysVar) -> Dim {
@@ -413,6 +425,7 @@ impl Checker<'_> {
             SysVar::State(i) => sys.states.get(*i).and_then(|v| v.unit),
             SysVar::Input(i) => sys.inputs.get(*i).and_then(|v| v.var.unit),
             SysVar::Param(i) => sys.params.get(*i).and_then(|v| v.var.unit),
+            SysVar::Disturbance(i) => sys.disturbances.get(*i).and_then(|v| v.var.unit),
         };
         unit.map_or(Dim::Free, Dim::Known)
     }
@@ -425,7 +438,24 @@ impl Checker<'_> {
                 SysVar::State(i) => (scope.states, "a state", Expr::State { index: i }),
                 SysVar::Input(i) => (scope.inputs, "an input", Expr::Input { index: i }),
                 SysVar::Param(i) => (scope.params, "a parameter", Expr::Param { index: i }),
+                SysVar::Disturbance(i) => (scope.disturbances, "a disturbance", Expr::Disturbance { index: i }),
             };
+            if !allowed && kind == "a disturbance" && scope.not_allowed == Code::WrongKind {
+                self.push(
+                    Diagnostic::error(
+                        Code::UncertaintyOutOfPlace,
+                        format!("`{}` is a disturbance: only the plant's `der` equations can read it", name.text),
+                    )
+                    .at(file, name.span, format!("a disturbance used in {}", scope.what))
+                    .hint(if scope.what == "the planner" {
+                        "a disturbance acts on the plant and is not measured; for a measurement error declare \
+                         `noise NAME in [lo, hi]` in the planner"
+                    } else {
+                        "a disturbance varies in time; for an uncertain constant declare a `param`"
+                    }),
+                );
+                return None;
+            }
             if !allowed {
                 let why = match kind {
                     "an input" if scope.what == "the planner" => {
@@ -447,6 +477,10 @@ impl Checker<'_> {
                 }
             }
             return Some((ir, dim));
+        }
+        if let Some(i) = scope.noises.iter().position(|(n, _)| *n == name.text) {
+            let dim = scope.noises[i].1.map_or(Dim::Free, Dim::Known);
+            return Some((Expr::Noise { index: i }, dim));
         }
         if let Some((_, _, _)) = scope.behavior.as_ref().filter(|b| b.0 == name.text) {
             return self.behavior_output(name, scope, None);

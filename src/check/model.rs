@@ -145,6 +145,14 @@ pub enum Expr {
     Param {
         index: usize,
     },
+    /// A system's `disturbance`: any measurable signal with values in its range.
+    Disturbance {
+        index: usize,
+    },
+    /// A planner's `noise`: a fresh value of its range at every control step.
+    Noise {
+        index: usize,
+    },
     Neg {
         arg: Box<Expr>,
     },
@@ -217,7 +225,37 @@ impl Expr {
                 }
                 otherwise.visit_nets(f);
             }
-            Expr::Const { .. } | Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } => {}
+            Expr::Const { .. }
+            | Expr::State { .. }
+            | Expr::Input { .. }
+            | Expr::Param { .. }
+            | Expr::Disturbance { .. }
+            | Expr::Noise { .. } => {}
+        }
+    }
+    /// Replaces every leaf (constant, state, input, parameter, disturbance, noise) for
+    /// which `f` gives an expression: how a plan's variables are renumbered.
+    pub fn map_leaves(&mut self, f: &dyn Fn(&Expr) -> Option<Expr>) {
+        match self {
+            Expr::Neg { arg } => arg.map_leaves(f),
+            Expr::Bin { lhs, rhs, .. } => {
+                lhs.map_leaves(f);
+                rhs.map_leaves(f);
+            }
+            Expr::Pow { base, .. } => base.map_leaves(f),
+            Expr::Call { args, .. } | Expr::Net { args, .. } => args.iter_mut().for_each(|a| a.map_leaves(f)),
+            Expr::If { arms, otherwise } => {
+                for a in arms {
+                    a.cond.map_leaves(f);
+                    a.value.map_leaves(f);
+                }
+                otherwise.map_leaves(f);
+            }
+            leaf => {
+                if let Some(e) = f(leaf) {
+                    *leaf = e;
+                }
+            }
         }
     }
 }
@@ -252,6 +290,18 @@ impl Cond {
             }
             Cond::And { args } | Cond::Or { args } => args.iter_mut().for_each(|a| a.visit_nets(f)),
             Cond::Not { arg } => arg.visit_nets(f),
+        }
+    }
+
+    /// [`Expr::map_leaves`] over both sides of every comparison.
+    pub fn map_leaves(&mut self, f: &dyn Fn(&Expr) -> Option<Expr>) {
+        match self {
+            Cond::Cmp { lhs, rhs, .. } => {
+                lhs.map_leaves(f);
+                rhs.map_leaves(f);
+            }
+            Cond::And { args } | Cond::Or { args } => args.iter_mut().for_each(|a| a.map_leaves(f)),
+            Cond::Not { arg } => arg.map_leaves(f),
         }
     }
 }
@@ -311,6 +361,8 @@ pub struct System {
     pub states: Vec<Var>,
     pub inputs: Vec<InputVar>,
     pub params: Vec<ParamVar>,
+    /// Time-varying uncertainty, usable in `der` only.
+    pub disturbances: Vec<ParamVar>,
     /// `flow[i]` is `der states[i]` (present for every state once checked).
     pub flow: Vec<Option<Expr>>,
     pub origin: Origin,
@@ -432,6 +484,35 @@ pub enum Control {
 }
 
 impl Control {
+    /// [`Expr::map_leaves`] over every expression of the control law: assignments,
+    /// resets, the behavior layer's arguments and index, the mode rules.
+    pub fn map_leaves(&mut self, f: &dyn Fn(&Expr) -> Option<Expr>) {
+        match self {
+            Control::Single { assign, reset } => {
+                assign.iter_mut().for_each(|a| a.value.map_leaves(f));
+                reset.iter_mut().for_each(|r| r.value.map_leaves(f));
+            }
+            Control::Hierarchical { behavior, selection, modes } => {
+                match behavior {
+                    BehaviorSource::Network { args, .. } | BehaviorSource::Rule { features: args } => {
+                        args.iter_mut().for_each(|a| a.map_leaves(f))
+                    }
+                    BehaviorSource::Switch { index, args, .. } => {
+                        index.map_leaves(f);
+                        args.iter_mut().for_each(|a| a.map_leaves(f));
+                    }
+                }
+                if let Selection::Rules { rules } = selection {
+                    rules.iter_mut().filter_map(|r| r.condition.as_mut()).for_each(|c| c.map_leaves(f));
+                }
+                for m in modes {
+                    m.assign.iter_mut().for_each(|a| a.value.map_leaves(f));
+                    m.reset.iter_mut().for_each(|r| r.value.map_leaves(f));
+                }
+            }
+        }
+    }
+
     /// Calls `f` on the index of every network the control law calls (behavior included).
     pub fn visit_nets(&mut self, f: &mut impl FnMut(&mut usize)) {
         match self {
@@ -477,6 +558,8 @@ pub struct Planner {
     pub trigger: Option<TriggerSyntax>,
     /// The exact interval of `trigger every D`, when it has one.
     pub trigger_exact: Option<Exact>,
+    /// Sensor noise, usable in the planner's expressions: fresh at every control step.
+    pub noises: Vec<ParamVar>,
     pub control: Control,
     pub origin: Origin,
     /// False when the planner had errors: verify blocks using it are not checked further.

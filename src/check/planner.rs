@@ -4,8 +4,8 @@
 use super::exact::{Exact, Value};
 use super::expr::Scope;
 use super::model::{
-    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, Expr, ModeDef, Planner, Reset, RuleDef, Selection,
-    TriggerSyntax,
+    Assignment, BehaviorSource, Bounds, Cmp, Cond, Control, Expr, ModeDef, Origin, ParamVar, Planner, Range, Reset,
+    RuleDef, Selection, TriggerSyntax, Var,
 };
 use super::names::Global;
 use super::units::Dim;
@@ -24,6 +24,7 @@ impl Checker<'_> {
             period_exact: None,
             trigger: None,
             trigger_exact: None,
+            noises: Vec::new(),
             control: Control::Single { assign: Vec::new(), reset: Vec::new() },
             origin: at.origin(at.item.name.span),
             ok: false,
@@ -72,6 +73,7 @@ impl Checker<'_> {
                 }
                 PlannerMember::Assign(a) => assigns.push(a),
                 PlannerMember::Mode(m) => modes.push(m),
+                PlannerMember::Noise { .. } => {}
             }
         }
         if !seen_every {
@@ -82,8 +84,13 @@ impl Checker<'_> {
             );
         }
         let system = system?;
-        let scope =
-            Scope { networks: true, conditionals: true, ..Scope::system(file, system, "the planner", Code::WrongKind) };
+        let noises = self.noises(file, system, p);
+        let scope = Scope {
+            networks: true,
+            conditionals: true,
+            noises: noises.iter().map(|n| (n.var.name.clone(), n.var.unit)).collect(),
+            ..Scope::system(file, system, "the planner", Code::WrongKind)
+        };
         let control = match behavior {
             None => {
                 if !modes.is_empty() {
@@ -153,10 +160,53 @@ impl Checker<'_> {
             period_exact: period.exact,
             trigger,
             trigger_exact,
+            noises,
             control,
             origin: at.origin(p.name.span),
             ok,
         })
+    }
+
+    /// The planner's `noise` declarations: names of their own (not the system's, not
+    /// twice), ranges in the declared unit.
+    fn noises(&mut self, file: FileId, system: usize, p: &ast::Planner) -> Vec<ParamVar> {
+        let mut out: Vec<ParamVar> = Vec::new();
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        for m in &p.members {
+            let PlannerMember::Noise { name, unit, range, .. } = m else { continue };
+            let sys = &self.model.systems[system];
+            let taken = sys.states.iter().map(|v| &v.name).chain(sys.inputs.iter().map(|v| &v.var.name));
+            let taken = taken.chain(sys.params.iter().chain(&sys.disturbances).map(|v| &v.var.name));
+            if let Some(prev) = seen.get(&name.text) {
+                self.push(
+                    Diagnostic::error(Code::DuplicateName, format!("noise `{}` is declared twice", name.text))
+                        .at(file, name.span, "declared again here")
+                        .also(file, *prev, "first declared here"),
+                );
+                continue;
+            }
+            if taken.into_iter().any(|n| *n == name.text) || self.globals.contains_key(&name.text) {
+                self.push(
+                    Diagnostic::error(
+                        Code::DuplicateName,
+                        format!("noise `{}` has the name of a variable of the system or of a global item", name.text),
+                    )
+                    .at(file, name.span, "clashes with that name")
+                    .hint("noise needs a name of its own, such as `e_x` for the error of measuring `x`"),
+                );
+                continue;
+            }
+            seen.insert(name.text.clone(), name.span);
+            let var = Var {
+                name: name.text.clone(),
+                unit: unit.as_ref().map(super::units::Unit::from_expr),
+                doc: None,
+                origin: Origin { file, span: name.span },
+            };
+            let r = self.interval(file, range, var.unit, "a noise range");
+            out.push(ParamVar { var, range: r.unwrap_or(Range::point(Bounds::point(0.0))) });
+        }
+        out
     }
 
     /// A trigger as written, with the exact value of `trigger every D` when it has one.

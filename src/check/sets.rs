@@ -179,7 +179,11 @@ impl Checker<'_> {
                 None
             }
             // Not in a set's scope (parameters arrive as their ranges): reported by `lower`.
-            Expr::Param { .. } | Expr::Input { .. } | Expr::Net { .. } => None,
+            Expr::Param { .. }
+            | Expr::Input { .. }
+            | Expr::Net { .. }
+            | Expr::Disturbance { .. }
+            | Expr::Noise { .. } => None,
         }
     }
 

@@ -19,6 +19,7 @@ impl Checker<'_> {
             states: Vec::new(),
             inputs: Vec::new(),
             params: Vec::new(),
+            disturbances: Vec::new(),
             flow: Vec::new(),
             origin: at.origin(s.name.span),
         };
@@ -28,7 +29,8 @@ impl Checker<'_> {
             let (name, unit) = match m {
                 SysMember::State { name, unit, .. }
                 | SysMember::Input { name, unit, .. }
-                | SysMember::Param { name, unit, .. } => (name, unit),
+                | SysMember::Param { name, unit, .. }
+                | SysMember::Disturbance { name, unit, .. } => (name, unit),
                 SysMember::Der { .. } => continue,
             };
             if let Some(prev) = seen.get(name.text.as_str()) {
@@ -49,7 +51,7 @@ impl Checker<'_> {
                         format!("`{}` is already the name of a global item", name.text),
                     )
                     .at(file, name.span, "clashes with a global name")
-                    .hint("states, inputs and parameters need names of their own"),
+                    .hint("states, inputs, parameters and disturbances need names of their own"),
                 );
             }
             seen.insert(&name.text, name.span);
@@ -69,6 +71,10 @@ impl Checker<'_> {
                     let r = self.interval(file, range, var.unit, "a parameter range");
                     sys.params.push(ParamVar { var, range: r.unwrap_or(Range::point(Bounds::point(0.0))) });
                 }
+                SysMember::Disturbance { range, .. } => {
+                    let r = self.interval(file, range, var.unit, "a disturbance range");
+                    sys.disturbances.push(ParamVar { var, range: r.unwrap_or(Range::point(Bounds::point(0.0))) });
+                }
                 SysMember::Der { .. } => {}
             }
         }
@@ -76,7 +82,8 @@ impl Checker<'_> {
         let index = self.model.systems.len();
         self.model.systems.push(sys);
 
-        let scope = Scope { inputs: true, ..Scope::system(file, index, "a derivative", Code::WrongKind) };
+        let scope =
+            Scope { inputs: true, disturbances: true, ..Scope::system(file, index, "a derivative", Code::WrongKind) };
         let mut der_at: HashMap<usize, crate::diag::Span> = HashMap::new();
         for m in &s.members {
             let SysMember::Der { name, value, span } = m else {
@@ -93,7 +100,7 @@ impl Checker<'_> {
                 .at(
                     file,
                     name.span,
-                    if is_other { "an input or parameter, not a state" } else { "no state of this name" },
+                    if is_other { "an input, parameter or disturbance, not a state" } else { "no state of this name" },
                 );
                 if let Some(c) = crate::diag::did_you_mean(&name.text, candidates.iter().map(String::as_str)) {
                     d = d.hint(format!("did you mean `{c}`?"));
@@ -212,6 +219,7 @@ fn m_span(m: &SysMember) -> crate::diag::Span {
         SysMember::State { span, .. }
         | SysMember::Input { span, .. }
         | SysMember::Param { span, .. }
+        | SysMember::Disturbance { span, .. }
         | SysMember::Der { span, .. } => *span,
     }
 }

@@ -56,6 +56,7 @@ codes! {
     ConstUndefined = "E0207", "constant is undefined (division by zero, square root of a negative)";
     ConditionalNotAllowed = "E0208", "conditional expression outside a planner";
     ClampBounds = "E0209", "`clamp` bounds out of order";
+    UncertaintyOutOfPlace = "E0210", "disturbance or noise used where it cannot act";
     // Units
     UnitMismatch = "E0301", "unit mismatch";
     BadUnit = "E0302", "unit not allowed here";

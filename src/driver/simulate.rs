@@ -99,7 +99,7 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
         };
         let secs = t0.elapsed().as_secs_f64();
         any |= stats.violations > 0;
-        let sampler = Sampler::new(lp.sample_box.clone(), seed);
+        let sampler = Sampler::with_signals(lp.sample_box.clone(), seed, lp.signals.offset);
         println!("{name}");
         println!("  integration: {}", lp.integration_used(&stats.steps));
         println!(
@@ -110,7 +110,7 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
         println!("  violations: {}; goals reached: {}; diverged: {}", stats.violations, stats.goals, stats.diverged);
         if let Some(f) = &stats.first {
             let (kind, set) = violated_set(&lp, f.violation.kind);
-            let (initial, params) = f.start.split_at(lp.states);
+            let (initial, params, _) = lp.split_start(&f.start);
             let p = if params.is_empty() { String::new() } else { format!(", parameters {}", fmt_point(params)) };
             println!(
                 "  first counterexample: sample {}, initial {}{p}: {kind} `{set}` at t = {} s, state {}",

@@ -162,7 +162,7 @@ pub(super) fn jump(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Jump, W
     let mut updated = false;
     for u in ctx.plan.setup.updates.iter().filter(|u| u.step == k) {
         updated = true;
-        let eval = Eval::new(ctx.nets, &ctx.methods, &after, &ctx.params);
+        let eval = Eval::new(ctx.nets, &ctx.methods, &after, &ctx.params, &ctx.noises);
         let values: Vec<(usize, TaylorModel)> =
             u.assign.iter().map(|a| Ok((a.state, eval.eval(&a.value)?))).collect::<Result<_, Why>>()?;
         for (s, v) in values {
@@ -223,7 +223,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
         track.end = End::Goal;
         return Ok(Step { going: Vec::new(), finished: vec![track] });
     }
-    let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params);
+    let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params, &ctx.noises);
     let modes = step_modes(ctx, &eval, k, l.branch.last().copied()).map_err(|w| (w, with(&x)))?;
     let mut step = Step { going: Vec::new(), finished: Vec::new() };
     // The track goes on in its last possible mode; the others fork from copies of it.
@@ -490,6 +490,7 @@ pub(super) fn control_inputs(
             *slot = Input::Model(u);
         }
     }
+    inputs.extend(ctx.disturbances.iter().map(|d| Input::Signal(*d)));
     Ok((inputs, start))
 }
 

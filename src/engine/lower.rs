@@ -20,6 +20,8 @@ pub struct Eval<'a> {
     pub methods: &'a [Method],
     pub states: &'a [TaylorModel],
     pub params: &'a [Interval],
+    /// The planner's noise ranges: each read as any value of its range (fresh per step).
+    pub noises: &'a [Interval],
     cache: NetCache,
 }
 
@@ -33,8 +35,9 @@ impl<'a> Eval<'a> {
         methods: &'a [Method],
         states: &'a [TaylorModel],
         params: &'a [Interval],
+        noises: &'a [Interval],
     ) -> Eval<'a> {
-        Eval { nets, methods, states, params, cache: RefCell::new(Vec::new()) }
+        Eval { nets, methods, states, params, noises, cache: RefCell::new(Vec::new()) }
     }
 
     fn constant(&self, c: Interval) -> Result<TaylorModel, Why> {
@@ -48,7 +51,11 @@ impl<'a> Eval<'a> {
             Expr::Const { lo, hi } => self.constant(Interval::from_bounds(*lo, *hi)),
             Expr::State { index } => self.states.get(*index).cloned().ok_or_else(|| bad_index("state", *index)),
             Expr::Param { index } => self.constant(*self.params.get(*index).ok_or_else(|| bad_index("param", *index))?),
+            // A fresh value each step: no cell variable can carry it, so it is an interval
+            // (its uses within one step lose their correlation, which is sound).
+            Expr::Noise { index } => self.constant(*self.noises.get(*index).ok_or_else(|| bad_index("noise", *index))?),
             Expr::Input { .. } => Err(Why::Expression("an input inside a control expression".into())),
+            Expr::Disturbance { .. } => Err(Why::Expression("a disturbance inside a control expression".into())),
             Expr::Neg { arg } => Ok(self.eval(arg)?.neg()),
             Expr::Bin { kind, lhs, rhs } => {
                 if let (BinOp::Mul, Some(c)) = (kind, lhs.as_const()) {
@@ -247,7 +254,10 @@ pub fn saturate(u: &TaylorModel, bounds: &Range) -> Result<TaylorModel, Why> {
 
 /// The plant's right-hand side for the validated integrator. Functions that are not
 /// smooth (`abs`, `min`, `max`, `clamp`) and networks are not supported inside `der`.
-pub fn flow_expr(e: &Expr) -> Result<numeric::Expr, Why> {
+/// Disturbance `j` becomes integrator input `inputs + j` (after the `inputs` control
+/// inputs), which the engine feeds as a time-varying signal.
+pub fn flow_expr(e: &Expr, inputs: usize) -> Result<numeric::Expr, Why> {
+    let flow_expr = |e: &Expr| flow_expr(e, inputs);
     use numeric::Expr as F;
     let unsupported = |what: &str| Why::Unsupported(format!("`{what}` inside the dynamics (der)"));
     Ok(match e {
@@ -256,6 +266,8 @@ pub fn flow_expr(e: &Expr) -> Result<numeric::Expr, Why> {
         Expr::State { index } => F::State(*index),
         Expr::Input { index } => F::Input(*index),
         Expr::Param { index } => F::Param(*index),
+        Expr::Disturbance { index } => F::Input(inputs + *index),
+        Expr::Noise { .. } => return Err(unsupported("sensor noise")),
         Expr::Neg { arg } => F::Neg(Box::new(flow_expr(arg)?)),
         Expr::Bin { kind, lhs, rhs } => {
             let (a, b) = (Box::new(flow_expr(lhs)?), Box::new(flow_expr(rhs)?));

@@ -170,6 +170,15 @@ impl Target {
     }
 }
 
+/// Segments per control period, at least, when the plant has disturbances.
+const DISTURBED_SEGMENTS: f64 = 16.0;
+
+/// The outer reading of a range as an interval.
+fn range_outer(r: crate::check::model::Range) -> Interval {
+    let o = r.outer();
+    Interval::from_bounds(o.lo, o.hi)
+}
+
 /// The unsafe sets, and for `expect window [a, b]` the window's avoided set with
 /// `a <= state <= b` added.
 fn targets(plan: &ReachPlan) -> Vec<Target> {
@@ -197,6 +206,11 @@ pub struct Ctx<'a> {
     pub methods: Vec<Method>,
     pub flow: Vec<numeric::Expr>,
     pub params: Vec<Interval>,
+    /// The planner's noise ranges (outer reading), fresh at every control step.
+    pub noises: Vec<Interval>,
+    /// The disturbance ranges (outer reading): integrator inputs after the control inputs,
+    /// signals that may vary arbitrarily in time.
+    pub disturbances: Vec<Interval>,
     pub period: Interval,
     pub settings: FlowSettings,
     pub order: u32,
@@ -348,10 +362,14 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     // The analysed plan: parameters are states with derivative 0.
     let analysed = params::as_states(plan);
     let ns = plan.system.states.len();
-    let flow: Result<Vec<numeric::Expr>, Why> = analysed.system.flow.iter().map(lower::flow_expr).collect();
+    let ni = analysed.system.inputs.len();
+    let flow: Result<Vec<numeric::Expr>, Why> = analysed.system.flow.iter().map(|e| lower::flow_expr(e, ni)).collect();
     let settings = FlowSettings {
         order: DEFAULT_ORDER,
-        max_step: period.hi(),
+        // A disturbance is enclosed by its range over each segment, so the enclosure is
+        // as coarse as the segments are long: with disturbances they are at most
+        // 1/DISTURBED_SEGMENTS of the period.
+        max_step: if plan.system.disturbances.is_empty() { period.hi() } else { period.hi() / DISTURBED_SEGMENTS },
         min_step: period.hi() / 1024.0,
         max_segments: MAX_SEGMENTS,
         ..FlowSettings::default()
@@ -363,6 +381,8 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         methods: methods::network_methods(plan),
         flow: flow.clone().unwrap_or_default(),
         params: Vec::new(),
+        noises: plan.controller.noises.iter().map(|n| range_outer(n.range)).collect(),
+        disturbances: plan.system.disturbances.iter().map(|d| range_outer(d.range)).collect(),
         period,
         settings,
         order: DEFAULT_ORDER,
@@ -379,7 +399,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         if replays.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= MAX_REPLAYS {
             return Err(format!("the block's {MAX_REPLAYS} validated replays are spent (candidates keep failing)"));
         }
-        replay::replay(&ctx, &start_box(&analysed, c))
+        replay::replay(&ctx, &start_box(&analysed, c), &c.signals)
     };
     // Falsification first: a counterexample settles the block. It is searched for against
     // sets shrunk by a margin, so that its candidates enter the sets by more than rounding.
@@ -578,6 +598,8 @@ fn flowpipe_through(
         methods: ctx.methods.clone(),
         flow: ctx.flow.clone(),
         params: ctx.params.clone(),
+        noises: ctx.noises.clone(),
+        disturbances: ctx.disturbances.clone(),
         period: ctx.period,
         settings: ctx.settings.clone(),
         order: ctx.order,

@@ -3,7 +3,7 @@
 //! from t = 0 (no remainder in time, its correlation kept across control steps), and the
 //! partition splits along it by the same rules as along the states.
 
-use crate::check::model::{Bounds, Cond, Control, Expr, LinearConstraint, Range};
+use crate::check::model::{Bounds, Expr, LinearConstraint, Range};
 use crate::plan::{ReachPlan, SetPlan, VarPlan};
 
 /// The plan with every parameter `p_j` turned into state `n + j` (`n` states before):
@@ -22,11 +22,10 @@ pub fn as_states(plan: &ReachPlan) -> ReachPlan {
     }
     let np = plan.system.params.len();
     p.system.params.clear();
-    p.system.flow.iter_mut().for_each(|e| expr(e, n));
-    for u in &mut p.setup.updates {
-        u.assign.iter_mut().for_each(|a| expr(&mut a.value, n));
-    }
-    control(&mut p.controller.control, n);
+    p.map_leaves(&|e| match e {
+        Expr::Param { index } => Some(Expr::State { index: n + *index }),
+        _ => None,
+    });
     let pad = |s: &mut SetPlan| s.constraints.iter_mut().for_each(|c| widen(c, np));
     p.setup.unsafe_sets.iter_mut().for_each(pad);
     p.setup.goals.iter_mut().for_each(pad);
@@ -42,64 +41,4 @@ pub fn ranges(plan: &ReachPlan) -> Vec<Range> {
 
 fn widen(c: &mut LinearConstraint, np: usize) {
     c.coeffs.extend(std::iter::repeat_n(Bounds::point(0.0), np));
-}
-
-fn control(c: &mut Control, n: usize) {
-    match c {
-        Control::Single { assign, reset } => {
-            assign.iter_mut().for_each(|a| expr(&mut a.value, n));
-            reset.iter_mut().for_each(|r| expr(&mut r.value, n));
-        }
-        Control::Hierarchical { behavior, selection, modes } => {
-            use crate::check::model::{BehaviorSource, Selection};
-            match behavior {
-                BehaviorSource::Network { args, .. } | BehaviorSource::Rule { features: args } => {
-                    args.iter_mut().for_each(|a| expr(a, n))
-                }
-                BehaviorSource::Switch { index, args, .. } => {
-                    expr(index, n);
-                    args.iter_mut().for_each(|a| expr(a, n));
-                }
-            }
-            if let Selection::Rules { rules } = selection {
-                rules.iter_mut().filter_map(|r| r.condition.as_mut()).for_each(|c| cond(c, n));
-            }
-            for m in modes {
-                m.assign.iter_mut().for_each(|a| expr(&mut a.value, n));
-                m.reset.iter_mut().for_each(|r| expr(&mut r.value, n));
-            }
-        }
-    }
-}
-
-fn expr(e: &mut Expr, n: usize) {
-    match e {
-        Expr::Param { index } => *e = Expr::State { index: n + *index },
-        Expr::Const { .. } | Expr::State { .. } | Expr::Input { .. } => {}
-        Expr::Neg { arg } => expr(arg, n),
-        Expr::Bin { lhs, rhs, .. } => {
-            expr(lhs, n);
-            expr(rhs, n);
-        }
-        Expr::Pow { base, .. } => expr(base, n),
-        Expr::Call { args, .. } | Expr::Net { args, .. } => args.iter_mut().for_each(|a| expr(a, n)),
-        Expr::If { arms, otherwise } => {
-            for a in arms {
-                cond(&mut a.cond, n);
-                expr(&mut a.value, n);
-            }
-            expr(otherwise, n);
-        }
-    }
-}
-
-fn cond(c: &mut Cond, n: usize) {
-    match c {
-        Cond::Cmp { lhs, rhs, .. } => {
-            expr(lhs, n);
-            expr(rhs, n);
-        }
-        Cond::And { args } | Cond::Or { args } => args.iter_mut().for_each(|a| cond(a, n)),
-        Cond::Not { arg } => cond(arg, n),
-    }
 }

@@ -13,7 +13,7 @@ use super::{Ctx, Why};
 use crate::numeric::taylor::shrink_wrap;
 use crate::numeric::{Chunking, FlowSettings, Input, Interval, Segment, TaylorModel, flowpipe_wrapped};
 use crate::plan::SetPlan;
-use crate::sim::Proof;
+use crate::sim::{Proof, Signals};
 
 /// Bisections of a sub-step's time when looking for the first piece inside a set.
 const ENTRY_DEPTH: u32 = 30;
@@ -27,8 +27,30 @@ const CHUNK_ACCURACY: f64 = 1e-3;
 /// Replays the closed loop of `ctx` from `start` (one interval per state of the analysed
 /// plan: states, then parameters) and returns the proof of a violation, or why none was
 /// proved.
-pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
+pub fn replay(ctx: &Ctx<'_>, start: &[Interval], signals: &Signals) -> Result<Proof, String> {
     let plan = ctx.plan;
+    // The recorded signals, exactly: noise q at step k, disturbance j on each piece.
+    let noise = |k: usize| -> Result<Vec<Interval>, String> {
+        plan.controller
+            .noises
+            .iter()
+            .map(|q| signals.noise.get(&q.name).and_then(|v| v.get(k)).map(|v| Interval::point(*v)))
+            .collect::<Option<_>>()
+            .ok_or_else(|| format!("the counterexample records no noise for step {k}"))
+    };
+    let pieces = if ctx.disturbances.is_empty() { 1 } else { signals.pieces.max(1) };
+    if !pieces.is_power_of_two() {
+        return Err(format!("the counterexample's {pieces} pieces per period are not a power of two"));
+    }
+    let disturbance = |k: usize, p: usize| -> Result<Vec<Input>, String> {
+        plan.system
+            .disturbances
+            .iter()
+            .map(|d| signals.disturbance.get(&d.name).and_then(|v| v.get(k * pieces + p)))
+            .map(|v| v.map(|v| Input::Interval(Interval::point(*v))))
+            .collect::<Option<_>>()
+            .ok_or_else(|| format!("the counterexample records no disturbance for step {k}"))
+    };
     let mut x = TaylorModel::from_box(start, ctx.order).map_err(|e| e.to_string())?;
     let mut mode: Option<usize> = None;
     let horizon = plan.setup.horizon_steps;
@@ -64,7 +86,8 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
                 crate::numeric::show::value(t.mid())
             ));
         }
-        let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params);
+        let noises = noise(k)?;
+        let eval = Eval::new(ctx.nets, &ctx.methods, &x, &ctx.params, &noises);
         let modes = step_modes(ctx, &eval, k, mode).map_err(|w| w.to_string())?;
         let [m] = modes.as_slice() else {
             return Err(format!(
@@ -73,12 +96,21 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
             ));
         };
         mode = *m;
-        let (inputs, x0) = control_inputs(ctx, &eval, &x, mode).map_err(|w| w.to_string())?;
-        let (end, entry) = flow(ctx, &x0, &inputs, t)?;
-        if let Some((u, entry, state)) = entry {
-            return Ok(proof(u, entry, &state));
+        let (mut inputs, x0) = control_inputs(ctx, &eval, &x, mode).map_err(|w| w.to_string())?;
+        // Piece by piece, each disturbance held at its recorded value (control inputs held
+        // for the whole period, as the loop holds them).
+        let ni = inputs.len() - ctx.disturbances.len();
+        let piece = ctx.period * Interval::point(1.0 / pieces as f64);
+        x = x0;
+        for p in 0..pieces {
+            inputs.truncate(ni);
+            inputs.extend(disturbance(k, p)?);
+            let (end, entry) = flow(ctx, &x, &inputs, t + piece * Interval::point(p as f64), piece)?;
+            if let Some((u, entry, state)) = entry {
+                return Ok(proof(u, entry, &state));
+            }
+            x = end;
         }
-        x = end;
     }
     Err("the enclosure of the trajectory was never provably inside an unsafe set".into())
 }
@@ -86,7 +118,7 @@ pub fn replay(ctx: &Ctx<'_>, start: &[Interval]) -> Result<Proof, String> {
 /// The first unsafe set the replay proved entered, with when and the state's box there.
 type Entered<'p> = Option<(&'p SetPlan, Interval, Vec<Interval>)>;
 
-/// One control period of the replay from `x0` (starting at `t`): the validated
+/// One control period (or piece of it, of length `h`) of the replay from `x0` (starting at `t`): the validated
 /// integrator in chunks with shrink wrapping between them (`numeric::flowpipe_wrapped`),
 /// so a stiff plant is followed with steps as small as it needs and the remainder of the
 /// single trajectory contracts with the dynamics. Returns the state at the period's end,
@@ -96,12 +128,13 @@ fn flow<'p>(
     x0: &[TaylorModel],
     inputs: &[Input],
     t: Interval,
+    h: Interval,
 ) -> Result<(Vec<TaylorModel>, Entered<'p>), String> {
     // The replay follows one trajectory, which may decay to tiny values: no coefficient
     // is swept into the remainder for being small in absolute terms.
     let settings = FlowSettings { cutoff: 0.0, ..ctx.settings.clone() };
     let chunking = Chunking { max_chunks: MAX_CHUNKS, accuracy: CHUNK_ACCURACY };
-    let fp = flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &settings, &chunking)
+    let fp = flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, h, &settings, &chunking)
         .map_err(|e| Why::Flow(super::flow_words(&e)).to_string())?;
     for seg in &fp.segments {
         for u in &ctx.plan.setup.unsafe_sets {

@@ -161,7 +161,9 @@ impl Index {
                         match m {
                             SysMember::State { name, span, .. } => child(self, name, DefKind::State, *span),
                             SysMember::Input { name, span, .. } => child(self, name, DefKind::Input, *span),
-                            SysMember::Param { name, span, .. } => child(self, name, DefKind::Param, *span),
+                            SysMember::Param { name, span, .. } | SysMember::Disturbance { name, span, .. } => {
+                                child(self, name, DefKind::Param, *span)
+                            }
                             SysMember::Der { .. } => {}
                         }
                     }
@@ -280,7 +282,7 @@ impl Index {
                             self.expr(file, sys, &b.lo);
                             self.expr(file, sys, &b.hi);
                         }
-                        SysMember::Param { range, .. } => {
+                        SysMember::Param { range, .. } | SysMember::Disturbance { range, .. } => {
                             self.expr(file, sys, &range.lo);
                             self.expr(file, sys, &range.hi);
                         }
@@ -295,6 +297,10 @@ impl Index {
                 for m in &p.members {
                     match m {
                         PlannerMember::Every(e, _) => self.expr(file, sys, e),
+                        PlannerMember::Noise { range, .. } => {
+                            self.expr(file, sys, &range.lo);
+                            self.expr(file, sys, &range.hi);
+                        }
                         PlannerMember::Assign(a) => {
                             self.link_var(file, sys, &a.target);
                             self.expr(file, sys, &a.value);

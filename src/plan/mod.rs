@@ -76,6 +76,9 @@ pub struct SystemPlan {
     pub states: Vec<VarPlan>,
     pub inputs: Vec<InputPlan>,
     pub params: Vec<ParamPlan>,
+    /// Signals with values in their ranges, varying arbitrarily in time (`disturbance`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub disturbances: Vec<ParamPlan>,
     /// `flow[i]` is the derivative of `states[i]`.
     pub flow: Vec<Expr>,
 }
@@ -101,6 +104,9 @@ pub struct ControllerPlan {
     pub control: Control,
     /// When the behavior layer runs; `null` for a single planner.
     pub trigger: Option<Trigger>,
+    /// Sensor noise (`noise`): a fresh value of each range at every control step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub noises: Vec<ParamPlan>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -161,6 +167,16 @@ impl WindowPlan {
 }
 
 impl ReachPlan {
+    /// [`Expr::map_leaves`] over every expression of the loop: the flow, the updates and
+    /// the control law (sets are linear rows, not expressions).
+    pub fn map_leaves(&mut self, f: &dyn Fn(&Expr) -> Option<Expr>) {
+        self.system.flow.iter_mut().for_each(|e| e.map_leaves(f));
+        for u in &mut self.setup.updates {
+            u.assign.iter_mut().for_each(|a| a.value.map_leaves(f));
+        }
+        self.controller.control.map_leaves(f);
+    }
+
     /// The window range a block's expectation names, `expect window [a, b]` or `expect no
     /// window [a, b]`: its window's index and the range.
     pub fn queried_window(&self) -> Option<(usize, f64, f64)> {
@@ -263,6 +279,11 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
             .iter()
             .map(|p| ParamPlan { name: p.var.name.clone(), unit: unit(p.var.unit), range: p.range })
             .collect(),
+        disturbances: sys
+            .disturbances
+            .iter()
+            .map(|p| ParamPlan { name: p.var.name.clone(), unit: unit(p.var.unit), range: p.range })
+            .collect(),
         flow: sys.flow.iter().map(|f| f.clone().unwrap_or(Expr::constant(Bounds::point(0.0)))).collect(),
     };
     // By step, and in source order within a step (a stable sort): the order they apply in.
@@ -306,7 +327,16 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
         source: source_ref(sources, v.origin),
         system,
         networks,
-        controller: ControllerPlan { period: v.period, control, trigger: v.trigger },
+        controller: ControllerPlan {
+            period: v.period,
+            control,
+            trigger: v.trigger,
+            noises: planner
+                .noises
+                .iter()
+                .map(|p| ParamPlan { name: p.var.name.clone(), unit: unit(p.var.unit), range: p.range })
+                .collect(),
+        },
         setup,
         settings: Settings {
             expect: v.expect.clone(),

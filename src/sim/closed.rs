@@ -148,13 +148,89 @@ pub struct Record {
     pub modes: Vec<usize>,
 }
 
+/// Each control period is cut into this many equal pieces, a disturbance constant on each
+/// (a power of two, so the pieces' ends are exact multiples of the period).
+pub const SIGNAL_PIECES: usize = 4;
+
+/// The signals of one trajectory, stored in its start vector after its states and
+/// parameters: per control step the noise values (`noises` of them), then per piece of
+/// every step the disturbance values (`disturbances` of them).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SignalLayout {
+    pub noises: usize,
+    pub disturbances: usize,
+    /// Control steps covered.
+    pub steps: usize,
+    /// Pieces per period (1 without disturbances).
+    pub pieces: usize,
+    /// Index of the first signal value in the start vector.
+    pub offset: usize,
+    /// The control inputs (the disturbances' registers follow them).
+    pub control_inputs: usize,
+    /// The parameters (the noises' registers follow them).
+    pub real_params: usize,
+}
+
+/// The signals one trajectory used, as the report carries them: every disturbance's
+/// value on each piece of every period (in time order, `pieces` per period), every
+/// noise's value at each control step. Replaying them reproduces the trajectory.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Signals {
+    pub pieces: usize,
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub disturbance: std::collections::BTreeMap<String, Vec<f64>>,
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub noise: std::collections::BTreeMap<String, Vec<f64>>,
+}
+
+impl Signals {
+    pub fn is_empty(&self) -> bool {
+        self.disturbance.is_empty() && self.noise.is_empty()
+    }
+}
+
+impl SignalLayout {
+    /// The signals stored in `start` (a start vector of this layout), named.
+    pub fn of(&self, start: &[f64], disturbances: &[String], noises: &[String]) -> Signals {
+        let at = |i: usize| start.get(i).copied().unwrap_or(0.0);
+        let per_piece = |j: usize| -> Vec<f64> {
+            (0..self.steps * self.pieces).map(|i| at(self.disturbance(i / self.pieces, i % self.pieces, j))).collect()
+        };
+        Signals {
+            pieces: self.pieces,
+            disturbance: disturbances.iter().enumerate().map(|(j, n)| (n.clone(), per_piece(j))).collect(),
+            noise: noises
+                .iter()
+                .enumerate()
+                .map(|(q, n)| (n.clone(), (0..self.steps).map(|k| at(self.noise(k, q))).collect()))
+                .collect(),
+        }
+    }
+
+    /// Index in the start vector of noise `q` at step `k`.
+    pub fn noise(&self, k: usize, q: usize) -> usize {
+        self.offset + k * self.noises + q
+    }
+
+    /// Index in the start vector of disturbance `j` on piece `p` of step `k`.
+    pub fn disturbance(&self, k: usize, p: usize, j: usize) -> usize {
+        self.offset + self.steps * self.noises + (k * self.pieces + p) * self.disturbances + j
+    }
+}
+
 /// A compiled closed loop.
 #[derive(Debug, Clone)]
 pub struct Loop {
     pub states: usize,
+    /// Input registers: the control inputs, then one per disturbance.
     pub inputs: usize,
+    /// Parameter registers: the parameters, then one per noise.
     pub params: usize,
+    /// Where a trajectory's start vector keeps its signals (after states and parameters).
+    pub signals: SignalLayout,
     pub state_names: Vec<String>,
+    pub disturbance_names: Vec<String>,
+    pub noise_names: Vec<String>,
     pub mode_names: Vec<String>,
     pub unsafe_sets: Vec<Set>,
     pub goals: Vec<Set>,
@@ -300,8 +376,19 @@ fn sum_expr(terms: &[(f64, Expr)]) -> Option<Expr> {
 impl Loop {
     /// Compiles the plan's closed loop; `nets[i]` is the plan's network `i`.
     pub fn new(plan: &ReachPlan, nets: &[crate::nn::Network]) -> Result<Loop, CompileError> {
+        // Disturbance j reads input register `ni + j`, noise q parameter register `np + q`;
+        // their values come from the start vector (`SignalLayout`).
+        let (ni0, np0) = (plan.system.inputs.len(), plan.system.params.len());
+        let (nd, nn) = (plan.system.disturbances.len(), plan.controller.noises.len());
+        let mut lowered = plan.clone();
+        lowered.map_leaves(&|e| match e {
+            Expr::Disturbance { index } => Some(Expr::Input { index: ni0 + *index }),
+            Expr::Noise { index } => Some(Expr::Param { index: np0 + *index }),
+            _ => None,
+        });
+        let plan = &lowered;
         let sys = &plan.system;
-        let (ns, ni, np) = (sys.states.len(), sys.inputs.len(), sys.params.len());
+        let (ns, ni, np) = (sys.states.len(), ni0 + nd, np0 + nn);
         if nets.len() != plan.networks.len() {
             return Err(CompileError(format!(
                 "the plan has {} networks, {} were given",
@@ -386,6 +473,22 @@ impl Loop {
             return Err(CompileError(format!("the initial set has {} intervals for {ns} states", sample_box.len())));
         }
         sample_box.extend(sys.params.iter().map(|p| sample_range(&p.range)));
+        let steps = plan.setup.reach.iter().map(|r| r.step).fold(plan.setup.horizon_steps, usize::max);
+        let signals = SignalLayout {
+            noises: nn,
+            disturbances: nd,
+            steps,
+            pieces: if nd > 0 { SIGNAL_PIECES } else { 1 },
+            offset: ns + np0,
+            control_inputs: ni0,
+            real_params: np0,
+        };
+        for _ in 0..steps {
+            sample_box.extend(plan.controller.noises.iter().map(|q| sample_range(&q.range)));
+        }
+        for _ in 0..steps * signals.pieces {
+            sample_box.extend(sys.disturbances.iter().map(|d| sample_range(&d.range)));
+        }
         let check_set = |s: &Set| {
             if s.constraints.iter().flat_map(|c| &c.terms).any(|t| t.0 >= ns) {
                 Err(CompileError(format!("set `{}` reads a state that the system does not have", s.name)))
@@ -407,7 +510,10 @@ impl Loop {
             states: ns,
             inputs: ni,
             params: np,
+            signals,
             state_names: sys.states.iter().map(|s| s.name.clone()).collect(),
+            disturbance_names: sys.disturbances.iter().map(|d| d.name.clone()).collect(),
+            noise_names: plan.controller.noises.iter().map(|q| q.name.clone()).collect(),
             mode_names,
             unsafe_sets,
             goals,
@@ -424,6 +530,19 @@ impl Loop {
             input_bounds,
             resets,
         })
+    }
+
+    /// A start vector's parts: initial state, parameters, signals.
+    pub fn split_start<'s>(&self, start: &'s [f64]) -> (&'s [f64], &'s [f64], Signals) {
+        let (initial, rest) = start.split_at(self.states.min(start.len()));
+        let params = &rest[..self.signals.real_params.min(rest.len())];
+        (initial, params, self.signals.of(start, &self.disturbance_names, &self.noise_names))
+    }
+
+    /// The time over which one integration holds the inputs: the period, or a piece of it
+    /// when the plant has disturbances.
+    fn span(&self) -> f64 {
+        self.period / self.signals.pieces.max(1) as f64
     }
 
     /// `Some(degree)` when the flow is integrated exactly as a polynomial in time.
@@ -597,17 +716,19 @@ impl Loop {
     /// after another: states then parameters). Results are in `b.status`, `b.violation`,
     /// `b.used`, `b.rob`; `records`, when given, receives one record per lane.
     pub fn run(&self, b: &mut Batch, starts: &[f64], n: usize, robustness: bool, mut records: Option<&mut [Record]>) {
-        let (ns, ni, np) = (self.states, self.inputs, self.params);
-        let dim = ns + np;
+        let (ns, ni) = (self.states, self.inputs);
+        let np = self.signals.real_params;
+        let dim = self.sample_box.len();
         let n = n.min(LANES).min(starts.len() / dim.max(1));
+        // Unused lanes repeat the first start so that they stay finite.
+        let src = |l: usize| if l < n { l } else { 0 };
+        let value = |l: usize, i: usize| starts.get(src(l) * dim + i).copied().unwrap_or(0.0);
         for l in 0..LANES {
-            // Unused lanes repeat the first start so that they stay finite.
-            let src = if l < n { l } else { 0 };
             for i in 0..ns {
-                b.regs[i][l] = starts.get(src * dim + i).copied().unwrap_or(0.0);
+                b.regs[i][l] = value(l, i);
             }
             for p in 0..np {
-                b.regs[ns + ni + p][l] = starts.get(src * dim + ns + p).copied().unwrap_or(0.0);
+                b.regs[ns + ni + p][l] = value(l, ns + p);
             }
             for i in 0..ni {
                 b.regs[ns + i][l] = 0.0;
@@ -687,6 +808,12 @@ impl Loop {
             if !b.status.contains(&RUNNING) {
                 break;
             }
+            let sig = &self.signals;
+            for q in 0..sig.noises {
+                for l in 0..LANES {
+                    b.regs[ns + ni + np + q][l] = value(l, sig.noise(k, q));
+                }
+            }
             self.control(b, k, updated);
             if self.resets {
                 // A planner's reset may have set a discrete state: the state after it is
@@ -707,7 +834,15 @@ impl Loop {
                     }
                 }
             }
-            self.integrate(b, t, robustness);
+            let sig = &self.signals;
+            for p in 0..sig.pieces {
+                for j in 0..sig.disturbances {
+                    for l in 0..LANES {
+                        b.regs[ns + sig.control_inputs + j][l] = value(l, sig.disturbance(k, p, j));
+                    }
+                }
+                self.integrate(b, t + p as f64 * self.span(), robustness);
+            }
         }
         if let Some(recs) = records {
             for (l, r) in recs.iter_mut().enumerate().take(LANES) {
@@ -819,7 +954,7 @@ impl Loop {
     /// Advances every lane by one period from time `t`, checking the unsafe sets.
     fn integrate(&self, b: &mut Batch, t: f64, robustness: bool) {
         let ns = self.states;
-        let h = self.period;
+        let h = self.span();
         match &self.flow {
             Flow::Poly { degree, a, b: bprog, b_states } => {
                 let deg = *degree;
@@ -889,11 +1024,11 @@ impl Loop {
         let mut units = [0u64; usize::BITS as usize];
         let mut facs = [0.0; usize::BITS as usize];
         for j in 0..=finest {
-            dts[j] = self.period / (m0 << j) as f64;
+            dts[j] = self.span() / (m0 << j) as f64;
             units[j] = 1 << (finest - j);
             facs[j] = 6.0 * if j == finest { RK_GIVE_UP } else { RK_TOL } / dts[j];
         }
-        let (most, tick) = (most as u64, self.period / most as f64);
+        let (most, tick) = (most as u64, self.span() / most as f64);
         let started: [bool; LANES] = std::array::from_fn(|l| b.status[l] == RUNNING);
         // Shared by all the lanes while `uniform`.
         let mut uniform = true;
@@ -1084,7 +1219,7 @@ impl Loop {
     /// Continuous-time unsafe check over `[t, t + h]` of polynomial trajectories.
     fn poly_check(&self, b: &mut Batch, t: f64, deg: usize, robustness: bool) {
         let ns = self.states;
-        let h = self.period;
+        let h = self.span();
         if robustness {
             for l in 0..LANES {
                 if b.status[l] != RUNNING {

@@ -3,7 +3,7 @@
 //! caller's validation of each candidate (the engine's validated replay: a simulated
 //! trajectory is only a candidate).
 
-use super::closed::{DIVERGED, Loop, VIOLATED};
+use super::closed::{DIVERGED, Loop, Signals, VIOLATED};
 use super::prog::{CompileError, LANES};
 use super::run::{replay, violated_set};
 use super::sample::Sampler;
@@ -43,6 +43,12 @@ pub struct Counterexample {
     /// Parameter values of the trajectory (omitted when the system has none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub params: Vec<f64>,
+    /// The disturbance and noise signals of the trajectory (omitted when it has none).
+    #[serde(default, skip_serializing_if = "Signals::is_empty")]
+    pub signals: Signals,
+    /// The whole start vector the simulator ran (initial state, parameters, signals).
+    #[serde(skip)]
+    pub start: Vec<f64>,
     pub times: Vec<f64>,
     pub states: Vec<Vec<f64>>,
     #[serde(rename = "unsafe")]
@@ -133,7 +139,7 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Opti
             }
         }
     };
-    let sampler = Sampler::new(bounds.clone(), budget.seed);
+    let sampler = Sampler::with_signals(bounds.clone(), budget.seed, lp.signals.offset);
     let dim = sampler.dim();
     let mut b = lp.batch();
     let mut starts = vec![0.0; LANES * dim];
@@ -225,10 +231,12 @@ fn confirm(lp: &Loop, start: &[f64]) -> Option<Counterexample> {
     let (rec, v) = replay(lp, start);
     let v = v?;
     let (_, set) = violated_set(lp, v.kind);
-    let (initial, params) = start.split_at(lp.states);
+    let (initial, params, signals) = lp.split_start(start);
     Some(Counterexample {
         initial: initial.to_vec(),
         params: params.to_vec(),
+        signals,
+        start: start.to_vec(),
         times: rec.times,
         states: rec.states,
         unsafe_set: set,

@@ -27,7 +27,7 @@ mod tests;
 
 pub use closed::{
     Batch, DEFAULT_SUBSTEPS, DIVERGED, DIVERGED_BOUND, DONE, Kind, Loop, MAX_SUBSTEPS, OFF, RK_GIVE_UP, RK_TOL,
-    RUNNING, Record, Steps, VIOLATED, Violation,
+    RUNNING, Record, SIGNAL_PIECES, SignalLayout, Signals, Steps, VIOLATED, Violation,
 };
 pub use falsify::{Budget, Counterexample, MAX_VALIDATIONS, Proof, Search, Validator, falsify, falsify_loop};
 pub use prog::{CompileError, LANES, mid};

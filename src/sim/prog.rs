@@ -468,6 +468,10 @@ impl<'a> Compiler<'a> {
                 check(*index, self.params, "parameter")?;
                 self.param_reg(*index)
             }
+            // `Loop::new` turns them into input and parameter registers first.
+            Expr::Disturbance { .. } | Expr::Noise { .. } => {
+                return Err(CompileError("a disturbance or noise the loop did not place".into()));
+            }
             Expr::Neg { arg } => {
                 let a = self.expr(b, arg)?;
                 self.un(b, a, Un::Neg)
@@ -579,7 +583,13 @@ impl<'a> Compiler<'a> {
 pub fn constant_value(e: &Expr) -> Option<f64> {
     Some(match e {
         Expr::Const { lo, hi } => mid(*lo, *hi),
-        Expr::State { .. } | Expr::Input { .. } | Expr::Param { .. } | Expr::Net { .. } | Expr::If { .. } => {
+        Expr::State { .. }
+        | Expr::Input { .. }
+        | Expr::Param { .. }
+        | Expr::Disturbance { .. }
+        | Expr::Noise { .. }
+        | Expr::Net { .. }
+        | Expr::If { .. } => {
             return None;
         }
         Expr::Neg { arg } => -constant_value(arg)?,
@@ -615,7 +625,11 @@ pub fn constant_value(e: &Expr) -> Option<f64> {
 pub fn state_free(e: &Expr) -> bool {
     match e {
         Expr::State { .. } => false,
-        Expr::Const { .. } | Expr::Input { .. } | Expr::Param { .. } => true,
+        Expr::Const { .. }
+        | Expr::Input { .. }
+        | Expr::Param { .. }
+        | Expr::Disturbance { .. }
+        | Expr::Noise { .. } => true,
         Expr::Neg { arg } => state_free(arg),
         Expr::Bin { lhs, rhs, .. } => state_free(lhs) && state_free(rhs),
         Expr::Pow { base, .. } => state_free(base),

@@ -2,7 +2,7 @@
 //! trajectory, such as the density figure), and the trajectory file of `hnnc simulate`
 //! (the command itself is `driver::simulate`).
 
-use super::closed::{DIVERGED, DONE, Kind, Loop, Record, Steps, VIOLATED, Violation};
+use super::closed::{DIVERGED, DONE, Kind, Loop, Record, Signals, Steps, VIOLATED, Violation};
 use super::prog::LANES;
 use super::sample::Sampler;
 use crate::plan::ReachPlan;
@@ -119,7 +119,7 @@ pub fn sample_block_into<S: PathSink>(
     keep: usize,
     sink: &(dyn Fn() -> S + Sync),
 ) -> (BlockStats, S) {
-    let sampler = Sampler::new(lp.sample_box.clone(), seed);
+    let sampler = Sampler::with_signals(lp.sample_box.clone(), seed, lp.signals.offset);
     let dim = sampler.dim();
     let nb = samples.div_ceil(LANES as u64);
     let nmodes = lp.mode_names.len();
@@ -233,6 +233,8 @@ struct TrajOut {
     sample: u64,
     initial: Vec<f64>,
     params: Vec<f64>,
+    #[serde(skip_serializing_if = "Signals::is_empty")]
+    signals: Signals,
     modes: Vec<String>,
     times: Vec<f64>,
     states: Vec<Vec<f64>>,
@@ -298,11 +300,12 @@ pub fn trajectory_block(lp: &Loop, plan: &ReachPlan, stats: &BlockStats, samples
             .kept
             .iter()
             .map(|s| {
-                let (initial, params) = s.start.split_at(lp.states.min(s.start.len()));
+                let (initial, params, signals) = lp.split_start(&s.start);
                 TrajOut {
                     sample: s.index,
                     initial: initial.to_vec(),
                     params: params.to_vec(),
+                    signals,
                     modes: s.record.modes.iter().map(|m| lp.mode_names.get(*m).cloned().unwrap_or_default()).collect(),
                     times: s.record.times.clone(),
                     states: s.record.states.clone(),

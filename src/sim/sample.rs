@@ -27,11 +27,25 @@ pub struct Sampler {
     free: Vec<usize>,
     pub corners: u64,
     pub seed: u64,
+    /// Axes from here on are signal values (noise per step, disturbance per piece): drawn
+    /// per sample from one of four families, so that the worst cases a constant reading
+    /// misses are among the samples: all at the low end, all at the high end, bang-bang
+    /// (each value at an end, at random) or uniform.
+    pub signal_from: usize,
 }
+
+/// The axis key of a sample's signal family (no state axis uses it).
+const FAMILY_AXIS: u64 = u64::MAX;
 
 impl Sampler {
     pub fn new(bounds: Vec<(f64, f64)>, seed: u64) -> Sampler {
-        let free: Vec<usize> = (0..bounds.len()).filter(|&j| bounds[j].0 != bounds[j].1).collect();
+        Sampler::with_signals(bounds, seed, usize::MAX)
+    }
+
+    /// A sampler whose axes from `signal_from` on are signal values.
+    pub fn with_signals(bounds: Vec<(f64, f64)>, seed: u64, signal_from: usize) -> Sampler {
+        let signal_from = signal_from.min(bounds.len());
+        let free: Vec<usize> = (0..signal_from).filter(|&j| bounds[j].0 != bounds[j].1).collect();
         let corners = if free.is_empty() {
             0
         } else if free.len() <= MAX_CORNER_AXES {
@@ -39,7 +53,7 @@ impl Sampler {
         } else {
             0
         };
-        Sampler { bounds, free, corners, seed }
+        Sampler { bounds, free, corners, seed, signal_from }
     }
 
     pub fn dim(&self) -> usize {
@@ -54,9 +68,19 @@ impl Sampler {
     /// Sample `index`: corner `index` (bit `b` selects the upper end of the `b`-th
     /// non-degenerate axis) for `index < corners`, then the centre, then uniform points.
     pub fn point(&self, index: u64, out: &mut [f64]) {
+        let family = (uniform(self.seed, index, FAMILY_AXIS) * 4.0) as u8;
         for (j, (o, &(lo, hi))) in out.iter_mut().zip(&self.bounds).enumerate() {
             *o = if lo == hi {
                 lo
+            } else if j >= self.signal_from {
+                let u = uniform(self.seed, index, j as u64);
+                match family {
+                    0 => lo,
+                    1 => hi,
+                    2 if u < 0.5 => lo,
+                    2 => hi,
+                    _ => (lo + (hi - lo) * u).min(hi),
+                }
             } else if index < self.corners {
                 let bit = self.free.iter().position(|&f| f == j).unwrap_or(0);
                 if (index >> bit) & 1 == 1 { hi } else { lo }

@@ -191,10 +191,35 @@ pub struct System {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum SysMember {
-    State { name: Name, unit: Option<UnitExpr>, span: Span },
-    Input { name: Name, unit: Option<UnitExpr>, bounds: Option<Interval>, span: Span },
-    Param { name: Name, unit: Option<UnitExpr>, range: Interval, span: Span },
-    Der { name: Name, value: Expr, span: Span },
+    State {
+        name: Name,
+        unit: Option<UnitExpr>,
+        span: Span,
+    },
+    Input {
+        name: Name,
+        unit: Option<UnitExpr>,
+        bounds: Option<Interval>,
+        span: Span,
+    },
+    Param {
+        name: Name,
+        unit: Option<UnitExpr>,
+        range: Interval,
+        span: Span,
+    },
+    /// `disturbance w in [lo, hi]`: any measurable signal with values in the range.
+    Disturbance {
+        name: Name,
+        unit: Option<UnitExpr>,
+        range: Interval,
+        span: Span,
+    },
+    Der {
+        name: Name,
+        value: Expr,
+        span: Span,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -223,6 +248,13 @@ pub struct Planner {
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlannerMember {
     Every(Expr, Span),
+    /// `noise e in [lo, hi]`: a fresh value of the range at every control step.
+    Noise {
+        name: Name,
+        unit: Option<UnitExpr>,
+        range: Interval,
+        span: Span,
+    },
     Assign(Assign),
     Behavior(Behavior),
     Trigger(Trigger),

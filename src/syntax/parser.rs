@@ -52,6 +52,8 @@ fn is_keyword(rule: Rule) -> bool {
             | k_state
             | k_input
             | k_param
+            | k_disturbance
+            | k_noise
             | k_der
             | k_network
             | k_planner
@@ -539,6 +541,10 @@ impl Builder<'_> {
                 let i = self.need(&mut k, span, "parameter range")?;
                 SysMember::Param { name, unit, range: self.interval(i)?, span }
             }
+            Rule::disturbance_decl => {
+                let i = self.need(&mut k, span, "disturbance range")?;
+                SysMember::Disturbance { name, unit, range: self.interval(i)?, span }
+            }
             Rule::der_decl => SysMember::Der { name, value: self.expr_next(&mut k, span)?, span },
             _ => return self.bug(span, "system member"),
         })
@@ -596,6 +602,16 @@ impl Builder<'_> {
         Ok(match p.as_rule() {
             Rule::every => PlannerMember::Every(self.expr_next(&mut Kids::of(p), span)?, span),
             Rule::assign => PlannerMember::Assign(self.assign(p)?),
+            Rule::noise_decl => {
+                let mut k = Kids::of(p);
+                let name = self.name(&mut k, span)?;
+                let unit = match k.next_if(Rule::unit_ann) {
+                    Some(u) => Some(self.unit_ann(u)?),
+                    None => None,
+                };
+                let i = self.need(&mut k, span, "noise range")?;
+                PlannerMember::Noise { name, unit, range: self.interval(i)?, span }
+            }
             Rule::trigger => PlannerMember::Trigger(self.trigger(p)?),
             Rule::mode => {
                 let mut k = Kids::of(p);

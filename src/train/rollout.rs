@@ -31,6 +31,11 @@ pub fn eval(e: &Expr, env: &Env) -> Result<f64, String> {
         Expr::State { index } => get(env.x, *index, "state")?,
         Expr::Input { index } => get(env.u, *index, "input")?,
         Expr::Param { index } => get(env.p, *index, "parameter")?,
+        Expr::Disturbance { .. } | Expr::Noise { .. } => {
+            return Err("training rolls out the expert's loop without time-varying uncertainty: a `disturbance` \
+                        or `noise` cannot be read there (train on a system without it)"
+                .into());
+        }
         Expr::Neg { arg } => -eval(arg, env)?,
         Expr::Bin { kind, lhs, rhs } => {
             let (a, b) = (eval(lhs, env)?, eval(rhs, env)?);

@@ -129,6 +129,8 @@ fn postfix(e: &Expr, out: &mut Vec<Op>) -> Option<()> {
         Expr::State { index } => out.push(Op::State(*index)),
         Expr::Input { index } => out.push(Op::Input(*index)),
         Expr::Param { index } => out.push(Op::Param(*index)),
+        // The generator writes no time-varying uncertainty.
+        Expr::Disturbance { .. } | Expr::Noise { .. } => return None,
         Expr::Neg { arg } => {
             postfix(arg, out)?;
             out.push(Op::Neg);
@@ -261,6 +263,7 @@ impl Eval<'_> {
             Expr::State { index } => self.x[*index],
             Expr::Input { index } => self.u[*index],
             Expr::Param { index } => self.p[*index],
+            Expr::Disturbance { .. } | Expr::Noise { .. } => f64::NAN,
             Expr::Neg { arg } => -self.expr(arg),
             Expr::Bin { kind, lhs, rhs } => {
                 let (a, b) = (self.expr(lhs), self.expr(rhs));

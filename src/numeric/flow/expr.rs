@@ -85,13 +85,18 @@ impl Expr {
 
     /// The expression with input `u_j` read as state `x_(offset + j)`.
     pub fn inputs_as_states(&self, offset: usize) -> Expr {
-        let b = |a: &Expr| Box::new(a.inputs_as_states(offset));
+        self.inputs_mapped(&|j| Expr::State(offset + j))
+    }
+
+    /// The expression with every input `j` replaced by `f(j)`.
+    pub fn inputs_mapped(&self, f: &dyn Fn(usize) -> Expr) -> Expr {
+        let b = |a: &Expr| Box::new(a.inputs_mapped(f));
         match self {
-            Expr::Input(j) => Expr::State(offset + j),
+            Expr::Input(j) => f(*j),
             Expr::Const(_) | Expr::Range(_) | Expr::State(_) | Expr::Param(_) => self.clone(),
             Expr::Neg(a) => Expr::Neg(b(a)),
             Expr::Pow(a, n) => Expr::Pow(b(a), *n),
-            Expr::Apply(f, a) => Expr::Apply(*f, b(a)),
+            Expr::Apply(g, a) => Expr::Apply(*g, b(a)),
             Expr::Add(x, y) => Expr::Add(b(x), b(y)),
             Expr::Sub(x, y) => Expr::Sub(b(x), b(y)),
             Expr::Mul(x, y) => Expr::Mul(b(x), b(y)),

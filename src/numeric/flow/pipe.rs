@@ -7,14 +7,20 @@ use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_down, add_up, sub_up};
 use crate::numeric::taylor::{MAX_VARS, TaylorModel};
 
-/// An input held constant over the control step.
+/// An input of the right-hand side over the control step.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Input {
-    /// Any value in the interval (inside the step a symbolic variable, so the
-    /// uncertainty stays correlated; forgotten in the returned models).
+    /// Held constant over the step at some value in the interval (inside the step a
+    /// symbolic variable, so the uncertainty stays correlated; forgotten in the returned
+    /// models).
     Interval(Interval),
-    /// A function of the cell variables (same variable count as the initial models).
+    /// Held constant over the step: a function of the cell variables (same variable count
+    /// as the initial models).
     Model(TaylorModel),
+    /// Any measurable signal with values in the interval, varying arbitrarily in time (a
+    /// disturbance): a model with no polynomial part and the interval as its remainder,
+    /// so no variable ties its value at one time to another (`soundness.md`).
+    Signal(Interval),
 }
 
 /// One verified sub-step.
@@ -156,6 +162,7 @@ pub fn flowpipe_until(
         us.push(match u {
             Input::Interval(iv) => uncertain(*iv)?,
             Input::Model(m) => embed(m)?,
+            Input::Signal(iv) => TaylorModel::constant(nv, order, *iv)?,
         });
     }
     let ps: Vec<TaylorModel> = params.iter().map(|p| uncertain(*p)).collect::<Result<_, _>>()?;

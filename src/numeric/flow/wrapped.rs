@@ -8,9 +8,11 @@
 //! ill-conditioned linear part, as when a state's dependence on its start has decayed),
 //! the models' box becomes the next chunk's domain.
 //!
-//! The inputs become states with derivative 0 for the whole step (their models join the
-//! wrap), so re-parametrising the domain never breaks the dependence of an input on the
-//! state: the wrap keeps the set of `(state, input)` pairs. Chunk `j` of `n` starts at
+//! The inputs held over the step become states with derivative 0 for the whole step (their
+//! models join the wrap), so re-parametrising the domain never breaks the dependence of an
+//! input on the state: the wrap keeps the set of `(state, input)` pairs. Signals
+//! (disturbances) stay inputs of every chunk: a state with derivative 0 would hold them
+//! constant. Chunk `j` of `n` starts at
 //! `j (h / n)` for the exact step `h`; refining to `2 n` chunks mid-way keeps
 //! `j (h / n) + (n - j) (h / n) = h`, so the end models hold the state at time `h`.
 
@@ -47,21 +49,31 @@ pub fn flowpipe_wrapped(
 ) -> Result<Flowpipe, FlowError> {
     let ns = init.len();
     let ncell = init.first().map_or(0, TaylorModel::nvars);
-    let d = ns + inputs.len();
+    let held: Vec<usize> = (0..inputs.len()).filter(|&j| !matches!(inputs[j], Input::Signal(_))).collect();
+    let signals: Vec<Input> = inputs.iter().filter(|u| matches!(u, Input::Signal(_))).cloned().collect();
+    let d = ns + held.len();
     if d < ncell || d + 1 + params.len() > MAX_VARS {
         return Err(FlowError::Dimension { expected: MAX_VARS, got: d + 1 + params.len(), what: "wrapped variables" });
     }
     // States, then the inputs as states (der = 0), over d variables: the cell's, then
     // one fresh variable per interval input, the rest free for the wrap.
     let mut y: Vec<TaylorModel> = init.iter().map(|m| m.extend_vars(d)).collect::<Result<_, _>>()?;
-    for (j, u) in inputs.iter().enumerate() {
-        y.push(match u {
+    for (k, &j) in held.iter().enumerate() {
+        y.push(match &inputs[j] {
             Input::Model(m) => m.extend_vars(d)?,
-            Input::Interval(iv) => affine_variable(d, init.first().map_or(1, TaylorModel::order), ncell + j, *iv)?,
+            Input::Interval(iv) | Input::Signal(iv) => {
+                affine_variable(d, init.first().map_or(1, TaylorModel::order), ncell + k, *iv)?
+            }
         });
     }
+    // Held input j is state `ns + (its place among the held)`, signal j the chunk's input
+    // `(its place among the signals)`.
+    let place = |j: usize| {
+        let k = (0..j).filter(|i| held.contains(i)).count();
+        if held.contains(&j) { Expr::State(ns + k) } else { Expr::Input(j - k) }
+    };
     let ext: Vec<Expr> =
-        rhs.iter().map(|f| f.inputs_as_states(ns)).chain((0..inputs.len()).map(|_| Expr::Const(0.0))).collect();
+        rhs.iter().map(|f| f.inputs_mapped(&place)).chain(held.iter().map(|_| Expr::Const(0.0))).collect();
     let scale = |y: &[TaylorModel]| {
         y.iter().take(ns).map(|m| m.bound().width_up() + 1e-6 * m.bound().mag()).fold(0.0, f64::max)
     };
@@ -85,7 +97,7 @@ pub fn flowpipe_wrapped(
         };
         // A chunk's error times the chunks per step: what the whole step would accumulate.
         let error = |fp: &Flowpipe| fp.end.iter().take(ns).map(|m| m.remainder().mag()).fold(0.0, f64::max) * n as f64;
-        let fp = match flowpipe_until(&ext, &y, &[], params, chunk, &one) {
+        let fp = match flowpipe_until(&ext, &y, &signals, params, chunk, &one) {
             // Accurate enough; or as fine as allowed; or halving did not halve the error
             // rate (rounding, which grows with the number of chunks, dominates the
             // truncation, which shrinks with their length: finer chunks cannot help).
@@ -161,7 +173,7 @@ pub fn stiffness(rhs: &[Expr], init: &[TaylorModel], inputs: &[Input], params: &
         .iter()
         .map(|u| match u {
             Input::Model(m) => constant(m.bound()),
-            Input::Interval(iv) => constant(*iv),
+            Input::Interval(iv) | Input::Signal(iv) => constant(*iv),
         })
         .collect();
     let ps: Result<Vec<TaylorModel>, _> = params.iter().map(|p| constant(*p)).collect();

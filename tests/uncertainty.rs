@@ -1,0 +1,99 @@
+//! Disturbances and sensor noise (issue 16): specs with exactly known answers
+//! (`tests/engine/disturbance_signal.hnn`, `tests/engine/noise_input.hnn`) get them, an
+//! UNSAFE answer carries the signals its validated replay used, and sampled trajectories
+//! (with random signals) lie inside the flowpipe of a SAFE answer.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hnnc(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hnnc"))
+        .args(args)
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")))
+        .output()
+        .expect("hnnc runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hnnc-uncertainty-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch folder");
+    d
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("file written")).expect("JSON")
+}
+
+/// The result of one block, and hnnc's sampled trajectories of it.
+fn run(spec: &str, block: &str) -> (Value, Value) {
+    let dir = scratch(&block.replace(' ', "_"));
+    let (report, traj) = (dir.join("r.json"), dir.join("t.json"));
+    hnnc(&["verify", spec, "--quiet", "--only", block, "--report", &report.display().to_string()]);
+    let sim = ["simulate", spec, "--only", block, "--samples", "3000", "--out", &traj.display().to_string()];
+    hnnc(&sim);
+    let r = json(&report)["results"][0].clone();
+    let t = json(&traj)["blocks"][0].clone();
+    let _ = std::fs::remove_dir_all(&dir);
+    (r, t)
+}
+
+/// Every recorded state of every trajectory lies in a flowpipe box of its time.
+fn contained(r: &Value, t: &Value) -> usize {
+    let boxes = r["flowpipe"].as_array().expect("a flowpipe");
+    let mut checked = 0;
+    for tr in t["trajectories"].as_array().expect("trajectories") {
+        let times = tr["times"].as_array().expect("times");
+        for (time, x) in times.iter().zip(tr["states"].as_array().expect("states")) {
+            let (time, x) = (time.as_f64().unwrap(), x.as_array().unwrap());
+            let inside = boxes.iter().any(|b| {
+                let span = b["t"].as_array().unwrap();
+                span[0].as_f64().unwrap() <= time + 1e-9
+                    && time <= span[1].as_f64().unwrap() + 1e-9
+                    && b["box"].as_array().unwrap().iter().zip(x).all(|(iv, v)| {
+                        let v = v.as_f64().unwrap();
+                        iv[0].as_f64().unwrap() - 1e-9 <= v && v <= iv[1].as_f64().unwrap() + 1e-9
+                    })
+            });
+            assert!(inside, "sample {} at t = {time}, state {x:?}, is in no flowpipe box", tr["sample"]);
+            checked += 1;
+        }
+    }
+    checked
+}
+
+#[test]
+fn a_disturbance_is_a_signal_not_a_constant() {
+    let spec = "tests/engine/disturbance_signal.hnn";
+    // The signal w = sign(cos s) reaches x = 1.5: UNSAFE, with the signal recorded.
+    let (r, _) = run(spec, "Idle on Turn");
+    assert_eq!(r["verdict"], "unsafe", "{}", r["reason"]);
+    let c = &r["counterexample"];
+    assert!(c["proof"].is_object(), "validated: {c}");
+    let w = c["signals"]["disturbance"]["w"].as_array().expect("the signal w");
+    assert_eq!(c["signals"]["pieces"], 4);
+    assert_eq!(w.len(), 8 * 4, "one value per piece of every period");
+    assert!(w.iter().all(|v| v.as_f64().is_some_and(|v| (-1.0..=1.0).contains(&v))));
+    // Every constant w is safe there.
+    let (r, _) = run(spec, "IdleConstant on TurnConstant");
+    assert_eq!(r["verdict"], "safe", "{}", r["reason"]);
+    // Over 3 s the signal's best is 1.859: SAFE, and random signals stay in the flowpipe.
+    let (r, t) = run(spec, "Idle on Calm");
+    assert_eq!(r["verdict"], "safe", "{}", r["reason"]);
+    assert_eq!(t["violations"], 0);
+    assert!(contained(&r, &t) >= 600, "the first 100 trajectories, every control step");
+}
+
+#[test]
+fn noise_is_fresh_at_every_step_and_recorded() {
+    let spec = "tests/engine/noise_input.hnn";
+    let (r, t) = run(spec, "Measured on Low");
+    assert_eq!(r["verdict"], "safe", "{}", r["reason"]);
+    assert!(contained(&r, &t) >= 600, "the first 100 trajectories, every control step");
+    let (r, _) = run(spec, "Measured on Lower");
+    assert_eq!(r["verdict"], "unsafe", "{}", r["reason"]);
+    let e = r["counterexample"]["signals"]["noise"]["e"].as_array().expect("the noise e");
+    assert_eq!(e.len(), 20, "one value per control step");
+    assert!(e.iter().all(|v| v.as_f64().is_some_and(|v| (-0.05..=0.05).contains(&v))));
+}
