@@ -5,7 +5,7 @@
 //! and checks every sub-step's enclosure against the sets.
 
 use super::lower::{Eval, saturate};
-use super::sets::{box_may_meet, contributions, may_meet, surely_inside, tau_piece, time_piece};
+use super::sets::{box_may_meet, constraint_models, contributions, may_meet, surely_inside, tau_piece, time_piece};
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
@@ -316,19 +316,20 @@ const WINDOW_DEPTH: u32 = 6;
 const WINDOW_RESOLUTION: f64 = 2e-3;
 
 /// Records, for every window whose avoided set the instantaneous set `x` may meet, the
-/// range of the window's state.
+/// range of the window's state where it may ([`within_avoided`]).
 fn window_evidence(ctx: &Ctx<'_>, x: &[TaylorModel], track: &mut Track) {
     for (w, win) in ctx.plan.setup.windows.iter().enumerate() {
         if may_meet(&win.avoid, x)
             && let (Some(slot), Some(m)) = (track.bad.get_mut(w), x.get(win.state))
         {
-            slot.push(m.bound());
+            slot.extend(within_avoided(win, x, m.bound()));
         }
     }
 }
 
 /// Records, for every window, the ranges of its state over the time pieces of `seg` that
-/// may meet its avoided set (pieces bisected where they may, see [`WINDOW_DEPTH`]).
+/// may meet its avoided set (pieces bisected where they may, see [`WINDOW_DEPTH`]), each
+/// narrowed to where the piece may meet it ([`within_avoided`]).
 fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: &mut Track) {
     for (w, win) in ctx.plan.setup.windows.iter().enumerate() {
         if !box_may_meet(&win.avoid, &seg.hull) {
@@ -337,6 +338,7 @@ fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: 
         let range = win.range.outer();
         let tol = (range.hi - range.lo).abs() * WINDOW_RESOLUTION;
         let hull = seg.hull[win.state];
+        let mut found: Vec<(Interval, Vec<TaylorModel>)> = Vec::new();
         let mut stack = vec![(Interval::UNIT, 0u32)];
         while let Some((piece, depth)) = stack.pop() {
             let Some(part) = tau_piece(&seg.models, piece) else {
@@ -349,15 +351,127 @@ fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: 
             let r = part[win.state].bound();
             let r = r.intersect(hull).unwrap_or(r);
             if depth >= WINDOW_DEPTH || r.width_up() <= tol {
-                track.bad[w].push(r);
+                found.push((r, part));
             } else {
                 let m = piece.mid();
                 stack.push((Interval::from_bounds(m, piece.hi()), depth + 1));
                 stack.push((Interval::from_bounds(piece.lo(), m), depth + 1));
             }
         }
+        track.bad[w].extend(tighten_ends(win, found));
     }
 }
+
+/// The ranges of `found` (a window state's range over each piece, with the piece), those
+/// that hold an end of their union's components narrowed by [`within_avoided`]. Why only
+/// those: an end inside a component is covered by another range, so it cannot be a
+/// window's end; narrowing every piece cost the merging's hierarchical block 13 %.
+/// Pieces are narrowed from a component's lowest end upwards until the next one's loose
+/// end is above the narrowed ones' least (so no piece left can reach below it), and from
+/// its highest end down likewise: the ends are those of narrowing every piece.
+fn tighten_ends(win: &crate::plan::WindowPlan, mut found: Vec<(Interval, Vec<TaylorModel>)>) -> Vec<Interval> {
+    found.sort_by(|a, b| a.0.lo().total_cmp(&b.0.lo()));
+    let mut out: Vec<Option<Interval>> = found.iter().map(|(r, _)| Some(*r)).collect();
+    let mut narrowed = vec![false; found.len()];
+    let mut narrow = |i: usize, out: &mut [Option<Interval>]| {
+        if !narrowed[i] {
+            narrowed[i] = true;
+            out[i] = out[i].and_then(|r| within_avoided(win, &found[i].1, r));
+        }
+        out[i]
+    };
+    let mut start = 0;
+    while start < found.len() {
+        // The component from `start`: pieces while they overlap what it holds so far.
+        let (mut end, mut top) = (start + 1, found[start].0.hi());
+        while end < found.len() && found[end].0.lo() <= top {
+            top = top.max(found[end].0.hi());
+            end += 1;
+        }
+        let mut least = f64::INFINITY;
+        for (i, (loose, _)) in found.iter().enumerate().take(end).skip(start) {
+            if loose.lo() >= least {
+                break;
+            }
+            if let Some(r) = narrow(i, &mut out) {
+                least = least.min(r.lo());
+            }
+        }
+        let mut by_hi: Vec<usize> = (start..end).collect();
+        by_hi.sort_by(|&a, &b| {
+            out[b].map_or(f64::NEG_INFINITY, Interval::hi).total_cmp(&out[a].map_or(f64::NEG_INFINITY, Interval::hi))
+        });
+        let mut most = f64::NEG_INFINITY;
+        for i in by_hi {
+            if out[i].is_none_or(|r| r.hi() <= most) {
+                continue;
+            }
+            if let Some(r) = narrow(i, &mut out) {
+                most = most.max(r.hi());
+            }
+        }
+        start = end;
+    }
+    out.into_iter().flatten().collect()
+}
+
+/// The range `r` of the window's state over the modelled set `x` narrowed to the points
+/// of `x` that may satisfy the avoided condition; None when no point can.
+///
+/// Why: `r` is the state's range over the whole piece, but where the set's boundary
+/// crosses the piece only part of it meets the set, so `r` overshoots the exact end by
+/// the cell's own width in that state, whatever the time resolution (window.hnn: the
+/// 0.1 m of x0, 4 % of its avoided region; window_wide.hnn: 2 m, 8 %). Each constraint
+/// `g <= 0` of the set gives, for every `lambda >= 0`, `w >= w + lambda g` on the points
+/// that satisfy it, so the least value of the model `w + lambda g` over the whole domain
+/// bounds `w` from below there (Lagrangian duality; the upper end likewise with `-w`).
+/// `lambda` is picked from the linear parts, where it cancels the variables the state
+/// and the constraint share (for linear dynamics and a linear set, exactly); the bound
+/// itself is the outward-rounded model arithmetic and the linear dominated bounder, so
+/// any `lambda` is sound, and a poor one only gives a bound the intersection ignores.
+fn within_avoided(win: &crate::plan::WindowPlan, x: &[TaylorModel], r: Interval) -> Option<Interval> {
+    let (Some(w), Some(avoid)) = (x.get(win.state), constraint_models(&win.avoid, x)) else { return Some(r) };
+    let neg = w.neg();
+    let (mut lo, mut hi) = (r.lo(), r.hi());
+    for g in &avoid {
+        if let Some(l) = dual_lower(w, g) {
+            lo = lo.max(l);
+        }
+        if let Some(u) = dual_lower(&neg, g) {
+            hi = hi.min(-u);
+        }
+    }
+    (lo <= hi).then(|| Interval::from_bounds(lo, hi))
+}
+
+/// A lower bound of `w` over the points where `g <= 0`: the least value of `w + lambda g`
+/// for the `lambda > 0` that the linear parts say is best, if it beats `lambda = 0`.
+fn dual_lower(w: &TaylorModel, g: &TaylorModel) -> Option<f64> {
+    let n = w.nvars();
+    let unit = |v: usize| (0..n).map(|j| u32::from(j == v)).collect::<Vec<u32>>();
+    let lin: Vec<(f64, f64)> =
+        (0..n).map(|v| (w.poly().coefficient(&unit(v)), g.poly().coefficient(&unit(v)))).collect();
+    // The least value of the linear part of `w + lambda g` over [-1, 1]^n: concave and
+    // piecewise linear in lambda, so its maximum over lambda >= 0 is at 0 or where a
+    // variable's combined coefficient vanishes.
+    let (cw, cg) = (w.poly().constant(), g.poly().constant());
+    let estimate = |l: f64| cw + l * cg - lin.iter().map(|(a, b)| (a + l * b).abs()).sum::<f64>();
+    let best = lin
+        .iter()
+        .filter(|(_, b)| *b != 0.0)
+        .map(|(a, b)| -a / b)
+        .filter(|l| l.is_finite() && *l > 0.0)
+        .max_by(|&a, &b| estimate(a).total_cmp(&estimate(b)))?;
+    // (A NaN estimate goes on: any lambda >= 0 is sound.)
+    if estimate(best) <= estimate(0.0) {
+        return None;
+    }
+    let m = w.add(&g.mul_scalar(best)).ok()?;
+    Some(m.bound_ldb(LDB_ITERATIONS).lo())
+}
+
+/// Domain reductions of the linear dominated bounder in [`dual_lower`].
+const LDB_ITERATIONS: usize = 4;
 
 /// Whether the modelled segment may meet `set`, cutting its time into pieces first.
 fn refined_may_meet(set: &crate::plan::SetPlan, models: &[TaylorModel]) -> bool {

@@ -31,6 +31,12 @@ fn constraint_model(c: &LinearConstraint, x: &[TaylorModel]) -> Option<TaylorMod
     Some(g)
 }
 
+/// Every constraint of `set` as `sum c_i x_i - b` over the models' variables (each
+/// point of the set has them all `<= 0`, for some admissible coefficients).
+pub fn constraint_models(set: &SetPlan, x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
+    set.constraints.iter().map(|c| constraint_model(c, x)).collect()
+}
+
 /// Per cell variable (the first `d` variables of the models), its share of the range of
 /// the set's constraint that is nearest to being proved violated (the largest lower bound
 /// relative to its width): the magnitudes of the terms that contain it. Bisecting the
