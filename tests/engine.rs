@@ -536,6 +536,26 @@ fn window() -> Spec {
     }
 }
 
+fn window_wide() -> Spec {
+    let one = Net::load("const_one.json");
+    Spec {
+        file: "window_wide.hnn",
+        verdict: "safe",
+        exit: 0,
+        model: Model {
+            states: vec!["x", "y"],
+            period: 0.5,
+            steps: 100,
+            initial: vec![[0.0, 2.0], [20.0, 25.0]],
+            control: Box::new(move |_, x, _| vec![sat(one.at(x[0]), -2.0, 2.0)]),
+            rhs: Box::new(|_, u| vec![u[0], 0.0]),
+            update: no_update(),
+            unsafe_sets: vec![("beyond", Box::new(|x, tol| x[0] >= 53.0 - tol))],
+        },
+        window: Some((vec![[0.0, 10.0], [35.0, 50.0]], [40.0, 50.0])),
+    }
+}
+
 /// `nonlinear_mixed.hnn`: the control of `nonlinear.hnn` from two networks, each with its
 /// own method (0.25 * (-x) + 0.5 * (-0.5 x) = -0.5 x).
 fn nonlinear_mixed() -> Spec {
@@ -1002,6 +1022,11 @@ fn between_steps_safe() {
 #[test]
 fn window_found() {
     run(window());
+}
+
+#[test]
+fn window_wide_found() {
+    run(window_wide());
 }
 
 #[test]

@@ -120,6 +120,76 @@ fn a_found_window_is_safe_and_printed_inward() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `tests/engine/FILE` as `dir/NAME.hnn` with its `expect window [..]` replaced by `expect`
+/// (and its network found from there).
+fn with_expect(dir: &Path, name: &str, file: &str, expect: &str) -> PathBuf {
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("tests/engine").join(file)).unwrap();
+    let net = root.join("tests/engine/nets/const_one.json");
+    let at = text.find("{ expect window [").unwrap_or_else(|| panic!("{file}: no window expectation"));
+    let close = at + text[at..].find(']').unwrap_or(0) + 1;
+    let text = format!("{}{{ {expect}{}", &text[..at], &text[close..])
+        .replace("\"nets/const_one.json\"", &format!("{:?}", net.display().to_string()));
+    let path = dir.join(format!("{name}.hnn"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `hnnc simulate SPEC --samples N`: the number of trajectories that meet the queried
+/// window's avoided set inside its range.
+fn sampled_hits(spec: &Path, samples: &str) -> u64 {
+    let out = hnnc(&["simulate", &spec.display().to_string(), "--samples", samples]);
+    let text = stdout(&out);
+    text.lines()
+        .find_map(|l| l.trim().strip_prefix("window `clear` [")?.split("]: ").nth(1)?.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no window line: {text}"))
+}
+
+/// Windows as tight as the dynamics allow (issue 16, item 5). Over a linear plant with an
+/// exactly known avoided region (each spec's doc comment derives it: x in [3, 5.5] for
+/// window.hnn, [10, 35] for window_wide.hnn, whose cell is 2 m wide in x), the certified
+/// windows' ends lie within 2 % of the region's width from the exact ends, and never
+/// across them: the exact ends themselves are reached by avoided states, so a window that
+/// held one would be unsound. Sampled trajectories never meet the avoided set inside either
+/// certified window, and do meet it in a range that reaches 2 % past an exact end (the
+/// check has teeth).
+#[test]
+fn window_ends_are_within_two_percent_of_the_exact_ones() {
+    for (file, exact, range) in
+        [("window.hnn", [3.0, 5.5], [0.0, 10.0]), ("window_wide.hnn", [10.0, 35.0], [0.0, 50.0])]
+    {
+        let dir = temp_dir(&format!("tight-{}", file.trim_end_matches(".hnn")));
+        let (out, results) = verify(&common::root().join("tests/engine").join(file), &dir, &[]);
+        assert_eq!(out.status.code(), Some(0), "{file}: {}", stdout(&out));
+        let certified: Vec<[f64; 2]> = serde_json::from_value(results[0]["windows"].clone()).unwrap();
+        assert_eq!(certified.len(), 2, "{file}: {certified:?}");
+        let (below, above) = (certified[0], certified[1]);
+        assert_eq!((below[0], above[1]), (range[0], range[1]), "{file}: {certified:?}");
+        assert!(below[1] < exact[0] && exact[1] < above[0], "{file}: {certified:?} crosses the exact ends {exact:?}");
+        let slack = 0.02 * (exact[1] - exact[0]);
+        assert!(
+            exact[0] - below[1] <= slack && above[0] - exact[1] <= slack,
+            "{file}: {certified:?} is more than {slack} from the exact ends {exact:?}"
+        );
+        let queries = [
+            (below, true),
+            (above, true),
+            ([range[0], exact[0] + slack], false),
+            ([exact[1] - slack, range[1]], false),
+        ];
+        for (k, (w, inside)) in queries.into_iter().enumerate() {
+            let spec = with_expect(&dir, &format!("query{k}"), file, &format!("expect window [{}, {}]", w[0], w[1]));
+            let hits = sampled_hits(&spec, "2000");
+            if inside {
+                assert_eq!(hits, 0, "{file}: samples meet the avoided set inside the certified window {w:?}");
+            } else {
+                assert!(hits > 0, "{file}: no sample meets the avoided set in {w:?}, across an exact end");
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
 #[test]
 fn no_window_expectations_and_their_answers() {
     let dir = temp_dir("queries");
