@@ -97,3 +97,62 @@ fn noise_is_fresh_at_every_step_and_recorded() {
     assert_eq!(e.len(), 20, "one value per control step");
     assert!(e.iter().all(|v| v.as_f64().is_some_and(|v| (-0.05..=0.05).contains(&v))));
 }
+
+#[test]
+fn a_parameter_is_drawn_on_request() {
+    let dir = scratch("param-plot");
+    let spec = "tests/engine/param_timed.hnn";
+    let (report, figs) = (dir.join("r.json"), dir.join("figs"));
+    let out = hnnc(&[
+        "verify",
+        spec,
+        "--quiet",
+        "--report",
+        &report.display().to_string(),
+        "--plot",
+        &figs.display().to_string(),
+        "--axes",
+        "k,x",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = json(&report)["results"][0].clone();
+    assert_eq!(r["verdict"], "safe");
+    // Every flowpipe box carries the parameter's range over its cells.
+    for e in r["flowpipe"].as_array().unwrap() {
+        let k = e["params"][0].as_array().expect("the box's k range");
+        assert!(k[0].as_f64().unwrap() >= 0.9 - 1e-12 && k[1].as_f64().unwrap() <= 1.1 + 1e-12, "{e}");
+    }
+    let svg = std::fs::read_to_string(figs.join("Idle_on_Reverse.svg")).expect("the figure");
+    assert!(svg.contains("\nk\n") && svg.contains("\nx (m)\n"), "axis titles");
+    // Density figures are over states: a parameter axis is refused there, with exit 2.
+    let out = hnnc(&["simulate", spec, "--samples", "10", "--plot", &figs.display().to_string(), "--axes", "k,x"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a parameter is drawn by `hnnc verify --plot`"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unknown_names_the_parameter_refinement_split() {
+    // x' = k from x = 0, k in [0.9, 1.1]: x(1) = 1.1 only for k = 1.1, on the closed set's
+    // boundary, where no enclosure can decide and no counterexample enters by a margin.
+    let dir = scratch("param-unknown");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/engine/param_timed.hnn"))
+        .unwrap()
+        .replace("initial { x in [0, 0.1]; g = 1; t = 0 }", "initial { x = 0; g = 1; t = 0 }")
+        .replace("    at t = 1 { g = -1 }\n", "")
+        .replace("unsafe high { x >= 1.23 }", "unsafe high { x >= 1.1 }")
+        .replace("horizon 3 s", "horizon 1 s")
+        .replace("expect safe", "expect unknown");
+    let spec = dir.join("touch.hnn");
+    std::fs::write(&spec, text).unwrap();
+    std::fs::create_dir_all(dir.join("nets")).unwrap();
+    let nets = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/engine/nets/const_zero.json");
+    std::fs::copy(nets, dir.join("nets/const_zero.json")).unwrap();
+    let report = dir.join("r.json");
+    hnnc(&["verify", &spec.display().to_string(), "--quiet", "--report", &report.display().to_string()]);
+    let r = json(&report)["results"][0].clone();
+    assert_eq!(r["verdict"], "unknown", "{}", r["reason"]);
+    let reason = r["reason"].as_str().unwrap();
+    assert!(reason.contains("refinement split parameter `k` down to"), "{reason}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

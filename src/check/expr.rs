@@ -532,6 +532,22 @@ impl Checker<'_> {
                 self.unknown(file, name.span, &name.text, "name", &refs);
                 None
             }
+            None if scope.system.is_some() && self.noise_anywhere(&name.text).is_some() => {
+                let planner = self.noise_anywhere(&name.text).unwrap_or_default();
+                self.push(
+                    Diagnostic::error(
+                        Code::UncertaintyOutOfPlace,
+                        format!("`{}` is a noise of planner `{planner}`: only that planner can read it", name.text),
+                    )
+                    .at(file, name.span, format!("a planner's noise used in {}", scope.what))
+                    .hint(
+                        "noise is a measurement error of the planner; for uncertainty acting on the plant declare \
+                         `disturbance NAME in [lo, hi]` (varying in time) or `param NAME in [lo, hi]` (constant) in \
+                         the system",
+                    ),
+                );
+                None
+            }
             None => {
                 let mut candidates: Vec<String> = Vec::new();
                 if let Some(sys) = scope.system.and_then(|s| self.model.systems.get(s)) {
@@ -548,6 +564,18 @@ impl Checker<'_> {
                 None
             }
         }
+    }
+
+    /// The planner (in any file) that declares a noise named `name`.
+    fn noise_anywhere(&self, name: &str) -> Option<String> {
+        self.loaded.iter().flat_map(|l| &l.module.items).find_map(|item| match item {
+            crate::syntax::Item::Planner(p) => p
+                .members
+                .iter()
+                .any(|m| matches!(m, ast::PlannerMember::Noise { name: n, .. } if n.text == name))
+                .then(|| p.name.text.clone()),
+            _ => None,
+        })
     }
 
     /// Whether `name` is declared in some system (in any file), as what, in which

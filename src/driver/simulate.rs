@@ -69,7 +69,14 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
     // Every block's axes are checked before any block is sampled.
     let mut axes = Vec::new();
     for plan in &selected {
+        let ns = plan.system.states.len();
         match plot::parse_axes(plan, args.axes.as_deref()) {
+            Ok(a) if [a.0, a.1].iter().any(|x| matches!(x, plot::Axis::State(i) if *i >= ns)) => {
+                return fail(format!(
+                    "`{} on {}`: --axes: a parameter is drawn by `hnnc verify --plot`; density figures are over                      states and time",
+                    plan.planner, plan.scenario
+                ));
+            }
             Ok(a) => axes.push(a),
             Err(e) => return fail(format!("`{} on {}`: {e}", plan.planner, plan.scenario)),
         }

@@ -258,6 +258,8 @@ pub struct Entry {
     pub step: usize,
     pub t: Interval,
     pub bounds: Vec<Interval>,
+    /// The parameters' ranges over the box's cells (empty without parameters).
+    pub params: Vec<Interval>,
 }
 
 /// Where and why the analysis stopped without an answer.
@@ -478,6 +480,19 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         let branch = branch_names(plan, &f.branch);
         result.reason =
             format!("{} (step {}, branch [{}]); refinement stopped: {stopped}", f.why, f.step, branch.join(", "));
+        // Parameters that refinement split are named: their ranges, not only the initial
+        // set, are what a user would narrow.
+        for (q, b) in plan.system.params.iter().zip(stuck.cell.bounds.iter().skip(ns)) {
+            let whole = outer(&q.range);
+            if b.width_up() < 0.5 * whole.width_up() {
+                result.reason += &format!(
+                    "; refinement split parameter `{}` down to {} (of {})",
+                    q.name,
+                    num::outward_list(&[[b.lo(), b.hi()]]),
+                    num::outward_list(&[[whole.lo(), whole.hi()]])
+                );
+            }
+        }
         take_candidate(&mut result);
         if let Some((c, why)) = &result.candidate {
             result.reason += &format!(
@@ -533,7 +548,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
 }
 
 /// The flowpipe entries of a partition run, sorted by step and branch, for the steps
-/// before `until` (over the plan's states, not its parameters).
+/// before `until` (the plan's states, then apart the parameters' ranges).
 fn entries(ctx: &Ctx<'_>, boxes: &BTreeMap<(Vec<usize>, usize), Vec<Interval>>, ns: usize, until: usize) -> Vec<Entry> {
     let mut out: Vec<Entry> = boxes
         .iter()
@@ -543,6 +558,7 @@ fn entries(ctx: &Ctx<'_>, boxes: &BTreeMap<(Vec<usize>, usize), Vec<Interval>>, 
             step: *step,
             t: ctx.step_span(*step),
             bounds: b.iter().take(ns).copied().collect(),
+            params: b.iter().skip(ns).copied().collect(),
         })
         .collect();
     out.sort_by(|a, b| a.step.cmp(&b.step).then_with(|| a.branch.cmp(&b.branch)));

@@ -40,6 +40,9 @@ pub struct FlowEntry {
     pub t: [f64; 2],
     #[serde(rename = "box")]
     pub bounds: Vec<[f64; 2]>,
+    /// The parameters' ranges over the cells of this box (absent without parameters).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -221,6 +224,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
                 step: e.step,
                 t: pair(e.t),
                 bounds: e.bounds.iter().map(|b| pair(*b)).collect(),
+                params: e.params.iter().map(|b| pair(*b)).collect(),
             })
             .collect(),
         counterexample: r.counterexample.clone(),

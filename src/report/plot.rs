@@ -24,17 +24,25 @@ const PANEL_W: u32 = 560;
 const LEGEND_W: u32 = 300;
 const HEIGHT: u32 = 560;
 
-/// One axis of the figure: time in seconds or a state (index into `plan.system.states`).
+/// One axis of the figure: time in seconds or a state (index into `plan.system.states`;
+/// index `states + j` is parameter `j`, read from the boxes' and samples' parameters).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Axis {
     Time,
     State(usize),
 }
 
-/// The two axes `--axes X,Y` names (`t` is time unless a state is named `t`); the default
-/// is time horizontally and the first state vertically. The error lists the states.
+/// The two axes `--axes X,Y` names (`t` is time unless a state is named `t`; a parameter
+/// name is that parameter); the default is time horizontally and the first state
+/// vertically. The error lists the states and parameters.
 pub fn parse_axes(plan: &ReachPlan, text: Option<&str>) -> Result<(Axis, Axis), String> {
-    let states: Vec<&str> = plan.system.states.iter().map(|s| s.name.as_str()).collect();
+    let states: Vec<&str> = plan
+        .system
+        .states
+        .iter()
+        .map(|s| s.name.as_str())
+        .chain(plan.system.params.iter().map(|p| p.name.as_str()))
+        .collect();
     let time = states.iter().position(|s| *s == "t").map_or(Axis::Time, Axis::State);
     let Some(text) = text else {
         return Ok((time, if states.is_empty() { Axis::Time } else { Axis::State(0) }));
@@ -48,11 +56,8 @@ pub fn parse_axes(plan: &ReachPlan, text: Option<&str>) -> Result<(Axis, Axis), 
         } else {
             let list: Vec<String> = states.iter().map(|s| format!("`{s}`")).collect();
             let time = if states.contains(&"t") { "" } else { " (or `t` for time)" };
-            Err(format!(
-                "--axes: `{name}` is not a state of `{}`; the states are {}{time}",
-                plan.system.name,
-                list.join(", ")
-            ))
+            let what = if plan.system.params.is_empty() { "the states are" } else { "the states and parameters are" };
+            Err(format!("--axes: `{name}` is not a state of `{}`; {what} {}{time}", plan.system.name, list.join(", ")))
         }
     };
     let parts: Vec<&str> = text.split(',').collect();
@@ -62,17 +67,27 @@ pub fn parse_axes(plan: &ReachPlan, text: Option<&str>) -> Result<(Axis, Axis), 
     }
 }
 
-/// The axis title: the state's name and unit, or `time (s)`.
+/// A box over the states followed by its parameters' ranges (the axes' indexing).
+fn boxed(states: &[[f64; 2]], params: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    states.iter().chain(params).copied().collect()
+}
+
+/// The axis title: the state's (or parameter's) name and unit, or `time (s)`.
 fn axis_title(plan: &ReachPlan, a: Axis) -> String {
     match a {
         Axis::Time => "time (s)".into(),
-        Axis::State(i) => match plan.system.states.get(i) {
-            Some(s) => match &s.unit {
-                Some(u) if !u.is_empty() => format!("{} ({u})", s.name),
-                _ => s.name.clone(),
-            },
-            None => format!("state {i}"),
-        },
+        Axis::State(i) => {
+            let ns = plan.system.states.len();
+            let named = match plan.system.states.get(i) {
+                Some(s) => Some((&s.name, &s.unit)),
+                None => plan.system.params.get(i - ns).map(|p| (&p.name, &p.unit)),
+            };
+            match named {
+                Some((n, Some(u))) if !u.is_empty() => format!("{n} ({u})"),
+                Some((n, _)) => n.clone(),
+                None => format!("state {i}"),
+            }
+        }
     }
 }
 
@@ -196,18 +211,24 @@ pub fn svg_with(
     panels: Panels,
 ) -> Result<String, String> {
     let (ax, ay) = axes;
-    let point = |t: f64, s: &[f64]| Some((value_at(ax, t, s)?, value_at(ay, t, s)?));
-    let paths = |times: &[f64], states: &[Vec<f64>]| -> Vec<(f64, f64)> {
-        times.iter().zip(states).filter_map(|(t, s)| point(*t, s)).collect()
+    let (ns, np) = (plan.system.states.len(), plan.system.params.len());
+    // A state followed by the trajectory's parameters, so parameter axes read them too.
+    let point = |t: f64, s: &[f64], p: &[f64]| {
+        let x: Vec<f64> = s.iter().take(ns).chain(p).copied().collect();
+        Some((value_at(ax, t, &x)?, value_at(ay, t, &x)?))
+    };
+    let paths = |times: &[f64], states: &[Vec<f64>], p: &[f64]| -> Vec<(f64, f64)> {
+        times.iter().zip(states).filter_map(|(t, s)| point(*t, s, p)).collect()
     };
     let mut runs: Vec<Run> = trajectories
         .iter()
         .map(|s| {
+            let p = s.start.get(ns..ns + np).unwrap_or(&[]);
             let mut points: Vec<Option<(f64, f64)>> =
-                s.record.times.iter().zip(&s.record.states).map(|(t, x)| point(*t, x)).collect();
+                s.record.times.iter().zip(&s.record.states).map(|(t, x)| point(*t, x, p)).collect();
             if let Some(v) = &s.violation
                 && s.record.times.last().is_none_or(|t| *t < v.at)
-                && let Some(p) = point(v.at, &v.state)
+                && let Some(p) = point(v.at, &v.state, p)
             {
                 points.push(Some(p));
             }
@@ -215,7 +236,7 @@ pub fn svg_with(
         })
         .collect();
     runs.retain(|r| r.points.iter().any(Option::is_some));
-    let cex: Option<Vec<(f64, f64)>> = block.counterexample.as_ref().map(|c| paths(&c.times, &c.states));
+    let cex: Option<Vec<(f64, f64)>> = block.counterexample.as_ref().map(|c| paths(&c.times, &c.states, &c.params));
 
     // The data range: flowpipe, trajectories, counterexample, the stopped cell (the frame
     // adds the initial set and the horizon).
@@ -223,7 +244,7 @@ pub fn svg_with(
     let mut sy = Span(None);
     for e in &block.flowpipe {
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
-            if let Some(r) = span_of(a, e.t, &e.bounds) {
+            if let Some(r) = span_of(a, e.t, &boxed(&e.bounds, &e.params)) {
                 s.add_range(r);
             }
         }
@@ -234,7 +255,7 @@ pub fn svg_with(
     }
     if let Some(u) = &block.unknown {
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
-            if let Some(r) = span_of(a, u.t, &u.cell) {
+            if let Some(r) = span_of(a, u.t, &boxed(&u.cell, &u.params)) {
                 s.add_range(r);
             }
         }
@@ -306,7 +327,8 @@ impl Figure<'_> {
             let c = mode_colour(mode);
             let shown = if only.is_some() && mode != only { None } else { Some(mode) };
             for e in block.flowpipe.iter().filter(|e| Some(self.mode_of(&e.branch)) == shown) {
-                let (Some(x), Some(y)) = (span_of(ax, e.t, &e.bounds), span_of(ay, e.t, &e.bounds)) else {
+                let b = boxed(&e.bounds, &e.params);
+                let (Some(x), Some(y)) = (span_of(ax, e.t, &b), span_of(ay, e.t, &b)) else {
                     continue;
                 };
                 let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y)) else {
@@ -325,7 +347,8 @@ impl Figure<'_> {
         // Where the analysis stopped (on the panel of its branch's mode).
         if let Some(u) = &block.unknown
             && (only.is_none() || u.branch.is_empty() || self.mode_of(&u.branch) == only)
-            && let (Some(x), Some(y)) = (span_of(ax, u.t, &u.cell), span_of(ay, u.t, &u.cell))
+            && let b = boxed(&u.cell, &u.params)
+            && let (Some(x), Some(y)) = (span_of(ax, u.t, &b), span_of(ay, u.t, &b))
             && let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y))
         {
             chart

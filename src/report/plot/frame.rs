@@ -298,7 +298,8 @@ impl Frame {
     /// set and (on a time axis) the horizon are added; sets near the data widen it.
     pub fn new(plan: &ReachPlan, axes: (Axis, Axis), mut sx: Span, mut sy: Span, certified: Certified) -> Frame {
         let (ax, ay) = axes;
-        let initial: Vec<[f64; 2]> = plan.setup.initial.iter().map(|r| [r.lo.lo, r.hi.hi]).collect();
+        let ranges = plan.setup.initial.iter().chain(plan.system.params.iter().map(|p| &p.range));
+        let initial: Vec<[f64; 2]> = ranges.map(|r| [r.lo.lo, r.hi.hi]).collect();
         let horizon = plan.setup.horizon_steps as f64 * plan.controller.period.hi;
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
             if let Some(r) = span_of(a, [0.0, 0.0], &initial) {
