@@ -122,6 +122,10 @@ enum Command {
         /// the first state).
         #[arg(long, value_name = "X,Y", requires = "plot")]
         axes: Option<String>,
+        /// Replay the counterexamples of this report (from `verify --report`) instead of
+        /// sampling: their initial states, parameters and signals, exactly.
+        #[arg(long, value_name = "REPORT", conflicts_with_all = ["plot", "out"])]
+        replay: Option<PathBuf>,
     },
     /// Language server on standard input and output (for editors).
     Lsp,
@@ -152,8 +156,8 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
-        Command::Simulate { spec, samples, seed, only, out, plot, axes } => {
-            driver::simulate(&spec, &driver::SimulateArgs { samples, seed, only, out, plot, axes })
+        Command::Simulate { spec, samples, seed, only, out, plot, axes, replay } => {
+            driver::simulate(&spec, &driver::SimulateArgs { samples, seed, only, out, plot, axes, replay })
         }
         Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes, panels, flowpipe_always } => {
             let panels = match panels {

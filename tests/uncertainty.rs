@@ -156,3 +156,23 @@ fn unknown_names_the_parameter_refinement_split() {
     assert!(reason.contains("refinement split parameter `k` down to"), "{reason}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn simulate_replays_a_reported_counterexample_with_its_signals() {
+    let dir = scratch("replay");
+    let spec = "tests/engine/disturbance_signal.hnn";
+    let report = dir.join("r.json");
+    hnnc(&["verify", spec, "--quiet", "--only", "Idle on Turn", "--report", &report.display().to_string()]);
+    let at = json(&report)["results"][0]["counterexample"]["at"].as_f64().expect("a counterexample");
+    let out = hnnc(&["simulate", spec, "--only", "Idle on Turn", "--replay", &report.display().to_string()]);
+    assert_eq!(out.status.code(), Some(1), "the replay violates again");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(&format!("replayed: unsafe `far` at t = {at} s")), "{text}");
+    // Without the signal (a constant w = 0) the same start is safe: the signal is replayed.
+    let mut doc = json(&report);
+    doc["results"][0]["counterexample"]["signals"]["disturbance"]["w"] = serde_json::json!(vec![0.0; 32]);
+    std::fs::write(&report, doc.to_string()).unwrap();
+    let out = hnnc(&["simulate", spec, "--only", "Idle on Turn", "--replay", &report.display().to_string()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -20,6 +20,8 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
     /// The figure's axes, `X,Y` (states or `t`); default time and the first state.
     pub axes: Option<String>,
+    /// Replay the counterexamples of this report instead of sampling.
+    pub replay: Option<PathBuf>,
 }
 
 /// The density figure of a block: `DIR/<planner>_on_<scenario>_density.svg` (the verify
@@ -31,6 +33,99 @@ pub fn density_path(dir: &Path, plan: &ReachPlan) -> PathBuf {
 fn fmt_point(v: &[f64]) -> String {
     let parts: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
     format!("[{}]", parts.join(", "))
+}
+
+/// `--replay REPORT`: each selected block's counterexample in the report, simulated from
+/// its initial state, parameters and signals exactly as recorded; exit 1 when one
+/// violates again, 0 when none does, 2 when the report cannot be read or does not fit.
+fn replay_report(report: &Path, selected: &[&ReachPlan]) -> ExitCode {
+    let fail = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_SPEC_ERRORS)
+    };
+    let text = match std::fs::read_to_string(report) {
+        Ok(t) => t,
+        Err(e) => return fail(format!("cannot read `{}`: {e}", report.display())),
+    };
+    let doc: serde_json::Value = match serde_json::from_str(&text) {
+        Ok(d) => d,
+        Err(e) => return fail(format!("`{}` is not a report: {e}", report.display())),
+    };
+    let mut any = false;
+    for plan in selected {
+        let name = format!("{} on {}", plan.planner, plan.scenario);
+        let result = doc["results"].as_array().into_iter().flatten().find(|r| {
+            r["planner"].as_str() == Some(plan.planner.as_str())
+                && r["scenario"].as_str() == Some(plan.scenario.as_str())
+        });
+        let Some(c) = result.and_then(|r| r.get("counterexample")).filter(|c| c.is_object()) else {
+            println!("{name}\n  no counterexample in the report");
+            continue;
+        };
+        let lp = match load_networks(plan).and_then(|n| Loop::new(plan, &n).map_err(|e| e.to_string())) {
+            Ok(lp) => lp,
+            Err(e) => return fail(format!("`{name}`: {e}")),
+        };
+        let start = match start_of(&lp, c) {
+            Ok(s) => s,
+            Err(e) => return fail(format!("`{name}`: the report's counterexample {e}")),
+        };
+        let (_, violation) = crate::sim::replay(&lp, &start);
+        println!("{name}");
+        match violation {
+            Some(v) => {
+                any = true;
+                let (kind, set) = violated_set(&lp, v.kind);
+                println!("  replayed: {kind} `{set}` at t = {} s, state {}", v.at, fmt_point(&v.state));
+            }
+            None => println!("  replayed: no violation"),
+        }
+    }
+    if any { ExitCode::from(1) } else { ExitCode::SUCCESS }
+}
+
+/// The simulator's start vector of a report's counterexample: initial state, parameters,
+/// then its signals in the loop's layout.
+fn start_of(lp: &Loop, c: &serde_json::Value) -> Result<Vec<f64>, String> {
+    let numbers = |v: &serde_json::Value, what: &str| -> Result<Vec<f64>, String> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect::<Vec<f64>>())
+            .filter(|a: &Vec<f64>| v.as_array().is_some_and(|b| b.len() == a.len()))
+            .ok_or_else(|| format!("has no numbers for {what}"))
+    };
+    let initial = numbers(&c["initial"], "`initial`")?;
+    let params = if c["params"].is_null() { Vec::new() } else { numbers(&c["params"], "`params`")? };
+    let sig = &lp.signals;
+    if initial.len() != lp.states || params.len() != sig.real_params {
+        return Err(format!(
+            "has {} states and {} parameters, the block {} and {}",
+            initial.len(),
+            params.len(),
+            lp.states,
+            sig.real_params
+        ));
+    }
+    let mut start = initial;
+    start.extend(params);
+    start.resize(lp.sample_box.len(), 0.0);
+    let pieces = c["signals"]["pieces"].as_u64().unwrap_or(1) as usize;
+    if sig.disturbances > 0 && pieces != sig.pieces {
+        return Err(format!("has {pieces} pieces per period, the simulator {}", sig.pieces));
+    }
+    for (q, n) in lp.noise_names.iter().enumerate() {
+        let v = numbers(&c["signals"]["noise"][n], &format!("noise `{n}`"))?;
+        for k in 0..sig.steps {
+            start[sig.noise(k, q)] = *v.get(k).ok_or_else(|| format!("has too few values of noise `{n}`"))?;
+        }
+    }
+    for (j, n) in lp.disturbance_names.iter().enumerate() {
+        let v = numbers(&c["signals"]["disturbance"][n], &format!("disturbance `{n}`"))?;
+        for i in 0..sig.steps * sig.pieces {
+            let x = *v.get(i).ok_or_else(|| format!("has too few values of disturbance `{n}`"))?;
+            start[sig.disturbance(i / sig.pieces, i % sig.pieces, j)] = x;
+        }
+    }
+    Ok(start)
 }
 
 /// How many of the block's sampled trajectories (the same starts) meet window `i`'s
@@ -85,6 +180,9 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
         && let Err(e) = std::fs::create_dir_all(dir)
     {
         return fail(format!("cannot create `{}`: {e}", dir.display()));
+    }
+    if let Some(report) = &args.replay {
+        return replay_report(report, &selected);
     }
     let (samples, seed) = (args.samples, args.seed);
     let mut any = false;
