@@ -26,6 +26,25 @@ fn reference_copies_match_the_design_document() {
         assert_eq!(*block, copy, "tests/reference/{name}.hnn differs from language.md");
     }
     assert!(blocks.iter().any(|b| b.contains("train Hierarchical from Expert on TrainingSet")));
+    // The uncertainty example, followed in the copy by the network it calls.
+    let swing = std::fs::read_to_string(root().join("tests/reference/swing.hnn")).unwrap_or_default();
+    assert!(blocks.iter().any(|b| b.contains("disturbance w in [-1, 1]") && swing.starts_with(*b)));
+}
+
+#[test]
+fn uncertainty_example_means_what_it_says() {
+    let c = checked("swing");
+    let m = &c.model;
+    let sys = &m.systems[0];
+    assert_eq!(sys.disturbances.len(), 1);
+    assert_eq!(sys.disturbances[0].range.outer().lo, -1.0);
+    // der x = w * cos(s) + u reads the disturbance.
+    let flow = format!("{:?}", sys.flow[0]);
+    assert!(flow.contains("Disturbance { index: 0 }"), "{flow}");
+    let p = &m.planners[0];
+    assert_eq!(p.noises.len(), 1);
+    let Control::Single { assign, .. } = &p.control else { panic!("a single planner") };
+    assert!(format!("{:?}", assign[0].value).contains("Noise { index: 0 }"));
 }
 
 #[test]

@@ -74,6 +74,7 @@ pub fn reference_nets() -> Vec<(&'static str, String)> {
         ("nets/merge/proceed.json", json_net(3, 1)),
         ("nets/merge/single.json", json_net(3, 1)),
         ("nets/nn_1_relu", polar_net(2)),
+        ("nets/swing.json", json_net(2, 1)),
     ]
 }
 
