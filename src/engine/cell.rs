@@ -5,7 +5,9 @@
 //! and checks every sub-step's enclosure against the sets.
 
 use super::lower::{Eval, saturate};
-use super::sets::{box_may_meet, constraint_models, contributions, may_meet, surely_inside, tau_piece, time_piece};
+use super::sets::{
+    LDB_ITERATIONS, box_may_meet, constraint_models, contributions, may_meet, surely_inside, tau_piece, time_piece,
+};
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
 use crate::numeric::taylor::shrink_wrap;
@@ -469,9 +471,6 @@ fn dual_lower(w: &TaylorModel, g: &TaylorModel) -> Option<f64> {
     let m = w.add(&g.mul_scalar(best)).ok()?;
     Some(m.bound_ldb(LDB_ITERATIONS).lo())
 }
-
-/// Domain reductions of the linear dominated bounder in [`dual_lower`].
-const LDB_ITERATIONS: usize = 4;
 
 /// Whether the modelled segment may meet `set`, cutting its time into pieces first.
 fn refined_may_meet(set: &crate::plan::SetPlan, models: &[TaylorModel]) -> bool {

@@ -145,6 +145,7 @@ pub struct Options<'a> {
 
 /// A set every enclosure must avoid: an unsafe set, or the avoided set of the expected
 /// window restricted to the window's range (so that refinement works towards it).
+#[derive(Clone)]
 pub struct Target {
     pub set: crate::plan::SetPlan,
     /// `Some((window name, lo, hi))` for an expected window.
@@ -173,12 +174,6 @@ impl Target {
 /// Segments per control period, at least, when the plant has disturbances.
 const DISTURBED_SEGMENTS: f64 = 16.0;
 
-/// The outer reading of a range as an interval.
-fn range_outer(r: crate::check::model::Range) -> Interval {
-    let o = r.outer();
-    Interval::from_bounds(o.lo, o.hi)
-}
-
 /// The unsafe sets, and for `expect window [a, b]` the window's avoided set with
 /// `a <= state <= b` added.
 fn targets(plan: &ReachPlan) -> Vec<Target> {
@@ -198,6 +193,7 @@ pub type Falsifier<'a> = dyn Fn(&[Interval]) -> Option<Counterexample> + Sync + 
 
 /// Everything a cell run needs, shared by all cells of a block. `plan` is the analysed
 /// plan: the block's plan with its parameters as states ([`params::as_states`]).
+#[derive(Clone)]
 pub struct Ctx<'a> {
     pub plan: &'a ReachPlan,
     pub targets: Vec<Target>,
@@ -383,8 +379,8 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         methods: methods::network_methods(plan),
         flow: flow.clone().unwrap_or_default(),
         params: Vec::new(),
-        noises: plan.controller.noises.iter().map(|n| range_outer(n.range)).collect(),
-        disturbances: plan.system.disturbances.iter().map(|d| range_outer(d.range)).collect(),
+        noises: plan.controller.noises.iter().map(|n| outer(&n.range)).collect(),
+        disturbances: plan.system.disturbances.iter().map(|d| outer(&d.range)).collect(),
         period,
         settings,
         order: DEFAULT_ORDER,
@@ -607,21 +603,7 @@ fn flowpipe_through(
 ) {
     let mut unchecked = ctx.plan.clone();
     unchecked.setup.reach.clear();
-    let open = Ctx {
-        plan: &unchecked,
-        targets: Vec::new(),
-        nets: ctx.nets,
-        methods: ctx.methods.clone(),
-        flow: ctx.flow.clone(),
-        params: ctx.params.clone(),
-        noises: ctx.noises.clone(),
-        disturbances: ctx.disturbances.clone(),
-        period: ctx.period,
-        settings: ctx.settings.clone(),
-        order: ctx.order,
-        deadline: ctx.deadline,
-        progress: ctx.progress,
-    };
+    let open = Ctx { plan: &unchecked, targets: Vec::new(), ..ctx.clone() };
     // Nothing is checked, so no cell asks for falsification.
     let run = partition::run(&open, whole, counts, limits, &|_| None);
     result.stats.cells += run.stats.cells;

@@ -7,14 +7,14 @@ use crate::numeric::{Interval, TaylorModel};
 use crate::plan::SetPlan;
 
 /// Domain reductions of the linear dominated bounder in set checks.
-const LDB_ITERATIONS: usize = 4;
+pub(super) const LDB_ITERATIONS: usize = 4;
 
-/// `sum_i c_i x_i - b` over the modelled set, with the coefficients' and bound's
-/// intervals: for every point and every admissible coefficient value, the value is in the
-/// returned range.
-fn constraint_range(c: &LinearConstraint, x: &[TaylorModel], tight: bool) -> Option<Interval> {
-    let g = constraint_model(c, x)?;
-    Some(if tight { g.bound_ldb(LDB_ITERATIONS) } else { g.bound() })
+/// Whether `test` holds for the range of `sum_i c_i x_i - b` over the modelled set (with
+/// the coefficients' and bound's intervals: for every point and every admissible
+/// coefficient value, the value is in the range): the plain bound first, then, only if
+/// that fails, the linear dominated bounder's tighter one, on the same model.
+fn range_passes(c: &LinearConstraint, x: &[TaylorModel], test: impl Fn(Interval) -> bool) -> bool {
+    constraint_model(c, x).is_some_and(|g| test(g.bound()) || test(g.bound_ldb(LDB_ITERATIONS)))
 }
 
 /// `sum_i c_i x_i - b` as a Taylor model over the modelled set's variables.
@@ -68,14 +68,12 @@ pub fn contributions(set: &SetPlan, x: &[TaylorModel], d: usize) -> Option<Vec<f
 
 /// Whether no point of the modelled set can satisfy `c` (for any admissible coefficients).
 fn surely_violated(c: &LinearConstraint, x: &[TaylorModel]) -> bool {
-    let test = |r: Interval| if c.strict { r.lo() >= 0.0 } else { r.lo() > 0.0 };
-    constraint_range(c, x, false).is_some_and(test) || constraint_range(c, x, true).is_some_and(test)
+    range_passes(c, x, |r| if c.strict { r.lo() >= 0.0 } else { r.lo() > 0.0 })
 }
 
 /// Whether every point of the modelled set satisfies `c` (for every admissible coefficient).
 fn surely_holds(c: &LinearConstraint, x: &[TaylorModel]) -> bool {
-    let test = |r: Interval| if c.strict { r.hi() < 0.0 } else { r.hi() <= 0.0 };
-    constraint_range(c, x, false).is_some_and(test) || constraint_range(c, x, true).is_some_and(test)
+    range_passes(c, x, |r| if c.strict { r.hi() < 0.0 } else { r.hi() <= 0.0 })
 }
 
 /// Whether the modelled set may meet `set` (false only when provably disjoint).
