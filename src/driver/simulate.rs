@@ -131,10 +131,18 @@ fn start_of(lp: &Loop, c: &serde_json::Value) -> Result<Vec<f64>, String> {
 /// How many of the block's sampled trajectories (the same starts) meet window `i`'s
 /// avoided set with its state in `[lo, hi]`: the samples that refute `expect window [lo,
 /// hi]` (and support `expect no window [lo, hi]`), checked as an unsafe set is.
-fn window_hits(plan: &ReachPlan, i: usize, lo: f64, hi: f64, samples: u64, seed: u64) -> Result<u64, String> {
+fn window_hits(
+    plan: &ReachPlan,
+    nets: &[crate::nn::Network],
+    i: usize,
+    lo: f64,
+    hi: f64,
+    samples: u64,
+    seed: u64,
+) -> Result<u64, String> {
     let mut query = plan.clone();
     query.setup.unsafe_sets = vec![plan.setup.windows[i].avoided_within(lo, hi, plan.system.states.len())];
-    let lp = load_networks(&query).and_then(|n| Loop::new(&query, &n).map_err(|e| e.to_string()))?;
+    let lp = Loop::new(&query, nets).map_err(|e| e.to_string())?;
     Ok(sample_block(&lp, samples, seed, 0).violations)
 }
 
@@ -189,8 +197,10 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
     let mut blocks = Vec::new();
     for (plan, axes) in selected.into_iter().zip(axes) {
         let name = format!("{} on {}", plan.planner, plan.scenario);
-        let lp = match load_networks(plan).and_then(|n| Loop::new(plan, &n).map_err(|e| e.to_string())) {
-            Ok(lp) => lp,
+        // Read once: the window query below compiles a second loop from the same networks.
+        let loaded = load_networks(plan).and_then(|n| Loop::new(plan, &n).map(|lp| (n, lp)).map_err(|e| e.to_string()));
+        let (nets, lp) = match loaded {
+            Ok(l) => l,
             Err(e) => return fail(format!("`{name}`: {e}")),
         };
         let keep = if args.out.is_some() { MAX_WRITTEN } else { 0 };
@@ -226,7 +236,7 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
             );
         }
         if let Some((i, lo, hi)) = plan.queried_window() {
-            match window_hits(plan, i, lo, hi, samples, seed) {
+            match window_hits(plan, &nets, i, lo, hi, samples, seed) {
                 Ok(n) => println!(
                     "  window `{}` [{lo}, {hi}]: {n} trajectories meet its avoided set there",
                     plan.setup.windows[i].name
