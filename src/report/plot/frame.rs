@@ -3,14 +3,16 @@
 //! legend panel. The verify figure (`plot.rs`) and the density figure (`density.rs`) add
 //! their data on top.
 
+use super::phase::{self, Clocks, Phase};
 use super::{Axis, HalfPlane, axis_title, clip_rect};
 use crate::plan::{ReachPlan, SetPlan};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-/// Legend labels longer than this are cut (the panel has a fixed width).
-const LABEL_CHARS: usize = 32;
+/// The legend's text size in pixels, and the gap between its key and its text.
+const LEGEND_FONT: u32 = 17;
+const KEY_W: i32 = 30;
 
 pub(super) const UNSAFE: RGBColor = RGBColor(214, 39, 40);
 pub(super) const GOAL: RGBColor = RGBColor(44, 160, 44);
@@ -124,44 +126,6 @@ fn half_planes(set: &SetPlan, ax: (Axis, Axis), outer: bool, known: &[Option<f64
     (planes, dropped)
 }
 
-/// The phases of the scenario's piecewise-constant states: a state with `der = 0`, a point
-/// initial value and only constant updates has a known value between updates. Returns,
-/// per phase, its first control step and the known value of every state (`None` for the
-/// others); one phase when nothing changes.
-fn phases(plan: &ReachPlan) -> Vec<(usize, Vec<Option<f64>>)> {
-    use crate::check::model::Expr;
-    let n = plan.system.states.len();
-    let point = |e: &Expr| e.as_const().filter(|b| b.lo == b.hi).map(|b| b.lo);
-    let mut known: Vec<Option<f64>> = (0..n)
-        .map(|i| {
-            let still = plan.system.flow.get(i).and_then(point) == Some(0.0);
-            let init = plan.setup.initial.get(i).map(|r| r.outer()).filter(|b| b.lo == b.hi).map(|b| b.lo);
-            let constant_updates =
-                plan.setup.updates.iter().flat_map(|u| &u.assign).all(|a| a.state != i || point(&a.value).is_some());
-            if still && constant_updates { init } else { None }
-        })
-        .collect();
-    let mut out = vec![(0, known.clone())];
-    let mut updates: Vec<&crate::plan::UpdatePlan> = plan.setup.updates.iter().collect();
-    updates.sort_by_key(|u| u.step);
-    for u in updates {
-        let mut changed = false;
-        for a in &u.assign {
-            if let (Some(slot @ Some(_)), Some(v)) = (known.get_mut(a.state), point(&a.value)) {
-                changed |= *slot != Some(v);
-                *slot = Some(v);
-            }
-        }
-        if changed {
-            match out.last_mut() {
-                Some(last) if last.0 == u.step => last.1 = known.clone(),
-                _ => out.push((u.step, known.clone())),
-            }
-        }
-    }
-    out
-}
-
 /// Extends `plot` (one axis) so that the set's extent `q` inside the search range `e` is
 /// visible: ends inside `e` are included, a set running off `e` shows at least `band`.
 fn extend_for(plot: &mut [f64; 2], q: [f64; 2], e: [f64; 2], band: f64) {
@@ -223,12 +187,49 @@ pub(super) fn tick(v: f64, width: f64) -> String {
     if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { "0".into() } else { s }
 }
 
-fn short(label: &str) -> String {
-    if label.chars().count() <= LABEL_CHARS {
-        label.to_string()
-    } else {
-        label.chars().take(LABEL_CHARS - 1).collect::<String>() + "…"
+/// A width in pixels that `text` at `font` pixels does not exceed in common sans-serif
+/// fonts (no font is loaded: the viewer lays the text out, so this errs wide, per
+/// character class, from DejaVu Sans, the widest usual fallback).
+pub(super) fn text_px(text: &str, font: f64) -> f64 {
+    let em: f64 = text
+        .chars()
+        .map(|c| match c {
+            'i' | 'j' | 'l' | '.' | ',' | ':' | ';' | '|' | '!' | '\'' => 0.32,
+            ' ' | 'f' | 'r' | 't' | '(' | ')' | '[' | ']' | '-' => 0.45,
+            'm' | 'w' | 'M' | 'W' => 1.0,
+            'A'..='Z' => 0.8,
+            c if c.is_ascii() => 0.66,
+            _ => 1.0,
+        })
+        .sum();
+    em * font
+}
+
+/// `label` in lines no wider than `max` pixels, broken between words (a word too long
+/// for a line is broken inside).
+pub(super) fn wrap(label: &str, font: f64, max: f64) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for word in label.split(' ') {
+        let joined = if cur.is_empty() { word.to_string() } else { format!("{cur} {word}") };
+        if text_px(&joined, font) <= max {
+            cur = joined;
+            continue;
+        }
+        if !cur.is_empty() {
+            lines.push(std::mem::take(&mut cur));
+        }
+        for c in word.chars() {
+            if !cur.is_empty() && text_px(&format!("{cur}{c}"), font) > max {
+                lines.push(std::mem::take(&mut cur));
+            }
+            cur.push(c);
+        }
     }
+    if !cur.is_empty() || lines.is_empty() {
+        lines.push(cur);
+    }
+    lines
 }
 
 /// What a legend entry shows next to its label.
@@ -250,12 +251,13 @@ impl Legend {
         }
     }
 
-    /// The legend panel: one row per entry, a key then the label.
+    /// The legend panel: one row per entry, a key then the label, wrapped to the panel.
     pub fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let err = |e: &dyn std::fmt::Display| format!("cannot draw the figure: {e}");
         let x0 = 8;
+        let max = (f64::from(area.dim_in_pixel().0) - f64::from(x0 + KEY_W) - 6.0).max(40.0);
         let mut y = 52;
-        let font = ("sans-serif", 17).into_font().color(&BLACK);
+        let font = ("sans-serif", LEGEND_FONT).into_font().color(&BLACK);
         for (label, key) in &self.0 {
             let drawn = match key {
                 Key::Fill(c) => area.draw(&Rectangle::new([(x0, y - 6), (x0 + 22, y + 6)], c.filled())),
@@ -263,8 +265,11 @@ impl Legend {
                 Key::Line(c, w) => area.draw(&PathElement::new(vec![(x0, y), (x0 + 22, y)], c.stroke_width(*w))),
             };
             drawn.map_err(|e| err(&e))?;
-            area.draw(&Text::new(short(label), (x0 + 30, y - 7), font.clone())).map_err(|e| err(&e))?;
-            y += 22;
+            for line in wrap(label, f64::from(LEGEND_FONT), max) {
+                area.draw(&Text::new(line, (x0 + KEY_W, y - 7), font.clone())).map_err(|e| err(&e))?;
+                y += 20;
+            }
+            y += 2;
         }
         Ok(())
     }
@@ -277,6 +282,10 @@ struct Shape {
     planes: Vec<HalfPlane>,
     /// An earlier phase of a set that changes with the scenario's updates.
     dashed: bool,
+    /// No constraint on the axes: named in the legend, not drawn.
+    off_axes: bool,
+    /// Empty over the times it holds (a phase or window), though not without them.
+    empty_in_time: bool,
 }
 
 /// The plot range and the sets of a figure.
@@ -314,81 +323,95 @@ impl Frame {
         // Sets are searched for in the data range grown by its size on every side.
         let search = Rect { x: [data.x[0] - wx, data.x[1] + wx], y: [data.y[0] - wy, data.y[1] + wy] };
 
-        let phases = phases(plan);
-        let first_known = phases.first().map(|p| p.1.clone()).unwrap_or_default();
-        let shape_with = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane], known: &[Option<f64>]| {
-            let (mut planes, dropped) = half_planes(set, axes, outer, known);
-            if planes.is_empty() && extra.is_empty() {
-                return None;
+        let phases = phase::phases(plan);
+        let clocks = Clocks::new(plan, axes);
+        let period = plan.controller.period.hi;
+        let secs = |step: usize| step as f64 * period;
+        // A set read with the states `known`, clipped by `extra`, its label `what NAME`
+        // then `words`; `None` for a set with no constraint and no `extra` (no region).
+        let shape_with =
+            |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane], known: &[Option<f64>], words: &str| {
+                let (mut planes, dropped) = half_planes(set, axes, outer, known);
+                let label = format!("{what} {}{words}", set.name);
+                if planes.is_empty() && dropped {
+                    // Nothing on these axes: filled, it would cover the whole plot and hide
+                    // the data, so only the legend names it.
+                    let label = label + " (not on these axes)";
+                    return Some(Shape {
+                        label,
+                        poly: Vec::new(),
+                        planes,
+                        dashed: false,
+                        off_axes: true,
+                        empty_in_time: false,
+                    });
+                }
+                if planes.is_empty() && extra.is_empty() {
+                    return None;
+                }
+                let untimed = clip_rect(search.x, search.y, &planes);
+                planes.extend_from_slice(extra);
+                let poly = clip_rect(search.x, search.y, &planes);
+                let empty_in_time = poly.is_empty() && !untimed.is_empty();
+                let label = label + if dropped { " (projected)" } else { "" };
+                Some(Shape { label, poly, planes, dashed: false, off_axes: false, empty_in_time })
+            };
+        // A set drawn once per run of phases in which it reads the same. With an axis that
+        // reads time each piece is clipped to its phase's times; without one the pieces
+        // overlap, so earlier ones are dashed (as the paper draws its shrinking window).
+        let phased = |set: &SetPlan, outer: bool, what: &str, window: &[HalfPlane], words: &str| -> Vec<Shape> {
+            let mut pieces: Vec<(&Phase, Option<usize>, Vec<HalfPlane>)> = Vec::new();
+            for p in &phases {
+                let planes = half_planes(set, axes, outer, &p.known).0;
+                match pieces.last_mut() {
+                    Some(last) if last.2 == planes => last.1 = p.until,
+                    _ => pieces.push((p, p.until, planes)),
+                }
             }
-            planes.extend_from_slice(extra);
-            let poly = clip_rect(search.x, search.y, &planes);
-            let label = format!("{what} {}{}", set.name, if dropped { " (projected)" } else { "" });
-            Some(Shape { label, poly, planes, dashed: false })
-        };
-        let shape = |set: &SetPlan, outer: bool, what: &str, extra: &[HalfPlane]| -> Option<Shape> {
-            shape_with(set, outer, what, extra, &first_known)
-        };
-        // A time axis between `lo` and `hi` seconds, as half-planes (none without one).
-        let time_within = |lo: f64, hi: f64| -> Vec<HalfPlane> {
-            let mut v = Vec::new();
-            if ax == Axis::Time {
-                v.push(HalfPlane { a: 1.0, b: 0.0, c: hi });
-                v.push(HalfPlane { a: -1.0, b: 0.0, c: -lo });
+            let n = pieces.len();
+            let timed = n > 1 && clocks.any();
+            let mut out = Vec::new();
+            for (k, (p, until, _)) in pieces.iter().enumerate() {
+                let mut extra = window.to_vec();
+                if timed {
+                    extra.extend(clocks.within(secs(p.from), until.map_or(f64::INFINITY, secs)));
+                }
+                let mut words = words.to_string();
+                if n > 1 {
+                    let from = secs(p.from);
+                    words += &format!(" from {} s after the start", tick(from, size([0.0, from.max(1.0)])));
+                }
+                if let Some(mut sh) = shape_with(set, outer, what, &extra, &p.known, &words) {
+                    sh.dashed = !timed && k + 1 < n;
+                    out.push(sh);
+                }
             }
-            if ay == Axis::Time {
-                v.push(HalfPlane { a: 0.0, b: 1.0, c: hi });
-                v.push(HalfPlane { a: 0.0, b: -1.0, c: -lo });
-            }
-            v
+            out
         };
-        let time_at = |t: f64| time_within(t, t);
-        // A `during` window: its half-planes on a time axis and its words for the legend.
+        // A `during` window: its half-planes on the axes that read time, and its words.
         let window_of = |set: &SetPlan| -> (Vec<HalfPlane>, String) {
             let Some(w) = set.during else { return (Vec::new(), String::new()) };
             let o = w.outer();
             let width = size([0.0, o.hi.max(o.lo)]);
-            (time_within(o.lo, o.hi), format!(" during [{}, {}] s", tick(o.lo, width), tick(o.hi, width)))
+            (clocks.within(o.lo, o.hi), format!(" during [{}, {}] s", tick(o.lo, width), tick(o.hi, width)))
         };
-        // An unsafe set drawn once per phase in which it differs: earlier phases dashed, the
-        // last one solid (as the paper draws its shrinking window).
-        let unsafe_phases = |set: &SetPlan| -> Vec<Shape> {
-            let mut shapes: Vec<Shape> = Vec::new();
+        let mut unsafe_shapes: Vec<Shape> = Vec::new();
+        for set in &plan.setup.unsafe_sets {
             let (window, words) = window_of(set);
-            for (k, (step, known)) in phases.iter().enumerate() {
-                let Some(mut sh) = shape_with(set, true, "unsafe", &window, known) else { continue };
-                sh.label += &words;
-                if shapes.last().is_some_and(|prev| prev.planes == sh.planes) {
-                    continue;
-                }
-                if phases.len() > 1 {
-                    let from = *step as f64 * plan.controller.period.hi;
-                    sh.label += &format!(" from {} s after the start", tick(from, size([0.0, from.max(1.0)])));
-                }
-                sh.dashed = k + 1 < phases.len();
-                shapes.push(sh);
-            }
-            if let Some(last) = shapes.last_mut() {
-                last.dashed = false;
-            }
-            shapes
-        };
-        let unsafe_shapes: Vec<Shape> = plan.setup.unsafe_sets.iter().flat_map(unsafe_phases).collect();
+            unsafe_shapes.extend(phased(set, true, "unsafe", &window, &words));
+        }
         let mut goal_shapes: Vec<Shape> =
-            plan.setup.goals.iter().filter_map(|s| shape(s, false, "goal", &[])).collect();
+            plan.setup.goals.iter().flat_map(|s| phased(s, false, "goal", &[], "")).collect();
         for r in &plan.setup.reach {
-            let t = r.step as f64 * plan.controller.period.hi;
-            if let Some(mut s) = shape(&r.set, false, "reach", &time_at(t)) {
-                s.label += &format!(" at {} s", tick(t, size([0.0, t])));
-                goal_shapes.push(s);
-            }
+            // At its instant, read with the states of that time (before the step's updates).
+            let t = secs(r.step);
+            let known = phase::before_step(&phases, r.step).map_or(&[][..], |p| p.known.as_slice());
+            let words = format!(" at {} s", tick(t, size([0.0, t])));
+            goal_shapes.extend(shape_with(&r.set, false, "reach", &clocks.within(t, t), known, &words));
         }
         for r in &plan.setup.reach_during {
             let (window, words) = window_of(r);
-            if let Some(mut s) = shape(r, false, "reach", &window) {
-                s.label += &words;
-                goal_shapes.push(s);
-            }
+            goal_shapes.extend(phased(r, false, "reach", &window, &words));
         }
         // The sets windows avoid, inside the window's range (the paper's parallelogram).
         let mut avoid_shapes: Vec<Shape> = Vec::new();
@@ -402,7 +425,7 @@ impl Frame {
                     break;
                 }
             }
-            if let Some(mut s) = shape(&w.avoid, true, "avoided by window", &range) {
+            for mut s in phased(&w.avoid, true, "avoided by window", &range, "") {
                 s.label = s.label.replacen(&w.avoid.name, &w.name, 1);
                 avoid_shapes.push(s);
             }
@@ -524,6 +547,10 @@ impl Frame {
         let plot = self.plot;
         let reds = self.unsafe_shapes.iter().map(|s| (s, 0.25, 2)).chain(self.avoid_shapes.iter().map(|s| (s, 0.1, 1)));
         for (s, alpha, width) in reds {
+            if s.off_axes {
+                legend.add(s.label.clone(), Key::Outline(UNSAFE));
+                continue;
+            }
             let poly = clip_rect(plot.x, plot.y, &s.planes);
             let alpha = if s.dashed { alpha * 0.3 } else { alpha };
             if poly.len() >= 3 {
@@ -538,7 +565,8 @@ impl Frame {
                 }
                 legend.add(s.label.clone(), Key::Fill(UNSAFE.mix(alpha + 0.1)));
             } else {
-                legend.add(format!("{} (outside the plot)", s.label), Key::Fill(UNSAFE.mix(alpha + 0.1)));
+                let why = if s.empty_in_time { "empty over its times" } else { "outside the plot" };
+                legend.add(format!("{} ({why})", s.label), Key::Fill(UNSAFE.mix(alpha + 0.1)));
             }
         }
         Ok(())
@@ -548,6 +576,10 @@ impl Frame {
     pub fn draw_goals(&self, chart: &mut Chart<'_, '_>, legend: &mut Legend) -> Result<(), String> {
         let err = |e: &dyn std::fmt::Display| format!("cannot draw the figure: {e}");
         for s in &self.goal_shapes {
+            if s.off_axes {
+                legend.add(s.label.clone(), Key::Outline(GOAL));
+                continue;
+            }
             let poly = clip_rect(self.plot.x, self.plot.y, &s.planes);
             if poly.is_empty() {
                 continue;
