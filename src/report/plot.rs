@@ -11,6 +11,7 @@
 
 pub mod density;
 mod frame;
+mod phase;
 
 use super::BlockReport;
 use crate::plan::ReachPlan;
@@ -141,9 +142,40 @@ const PALETTE: [RGBColor; 7] = [
 ];
 const STOPPED: RGBColor = RGBColor(200, 0, 200);
 
-/// The colour of a mode's flowpipe boxes (`None`: a single planner).
-fn mode_colour(mode: Option<usize>) -> RGBColor {
-    PALETTE[mode.unwrap_or(0) % PALETTE.len()]
+/// One colour per mode name: the name's place among the mode names sorted (the spec's
+/// when the caller knows them, else the planner's), so that every figure of the same
+/// modes colours them alike, whatever order a planner declares them in.
+struct ModeColours(Vec<String>);
+
+impl ModeColours {
+    fn new<'a>(names: impl IntoIterator<Item = &'a String>) -> ModeColours {
+        let mut v: Vec<String> = names.into_iter().cloned().collect();
+        v.sort();
+        v.dedup();
+        ModeColours(v)
+    }
+
+    /// The colour of a mode's boxes (`None`: a single planner, blue).
+    fn of(&self, name: Option<&str>) -> RGBColor {
+        let k = name.and_then(|n| self.0.binary_search_by(|x| x.as_str().cmp(n)).ok()).unwrap_or(0);
+        PALETTE[k % PALETTE.len()]
+    }
+}
+
+/// The stopped cell's range on axis `a`. On an axis that reads time it spans the control
+/// step where the analysis stopped: the report's `t` is that step's start, a point, and
+/// a clock state in the cell reads the start of the cell's run, both of zero width.
+fn stopped_span(plan: &ReachPlan, a: Axis, u: &super::UnknownReport) -> Option<[f64; 2]> {
+    let Some(off) = phase::clock_offset(plan, a) else {
+        return span_of(a, u.t, &boxed(&u.cell, &u.params));
+    };
+    let p = plan.controller.period.hi;
+    let start = u.step as f64 * p;
+    // A failure at the horizon (a reach target there) is at the end of the last step.
+    let (lo, hi) =
+        if u.step >= plan.setup.horizon_steps && u.step > 0 { (start - p, start) } else { (start, start + p) };
+    let r = [lo.min(u.t[0]) + off, hi.max(u.t[1]) + off];
+    r.iter().all(|v| v.is_finite()).then_some(r)
 }
 
 /// How `--panels` lays out the verify figure.
@@ -210,6 +242,20 @@ pub fn svg_with(
     axes: (Axis, Axis),
     panels: Panels,
 ) -> Result<String, String> {
+    svg_in_spec(plan, block, trajectories, axes, panels, &[])
+}
+
+/// The figure of one block, its mode colours taken from `spec_modes`, the mode names of
+/// every planner of the spec (with the block's own): then a mode has one colour in every
+/// figure of the spec, even among planners whose sets of modes differ.
+pub fn svg_in_spec(
+    plan: &ReachPlan,
+    block: &BlockReport,
+    trajectories: &[Sampled],
+    axes: (Axis, Axis),
+    panels: Panels,
+    spec_modes: &[String],
+) -> Result<String, String> {
     let (ax, ay) = axes;
     let (ns, np) = (plan.system.states.len(), plan.system.params.len());
     // A state followed by the trajectory's parameters, so parameter axes read them too.
@@ -255,14 +301,15 @@ pub fn svg_with(
     }
     if let Some(u) = &block.unknown {
         for (s, a) in [(&mut sx, ax), (&mut sy, ay)] {
-            if let Some(r) = span_of(a, u.t, &boxed(&u.cell, &u.params)) {
+            if let Some(r) = stopped_span(plan, a, u) {
                 s.add_range(r);
             }
         }
     }
     let certified = block.window.as_deref().map(|w| (w, block.windows.as_slice()));
     let frame = Frame::new(plan, axes, sx, sy, certified);
-    let fig = Figure { block, frame: &frame, runs: &runs, cex: cex.as_deref() };
+    let colours = ModeColours::new(spec_modes.iter().chain(&block.modes));
+    let fig = Figure { plan, block, frame: &frame, runs: &runs, cex: cex.as_deref(), colours };
 
     let title = format!("{} on {}: {}", block.planner, block.scenario, super::answer_text(plan, block));
     let shown: Vec<usize> = match panels {
@@ -298,10 +345,12 @@ pub fn svg_with(
 
 /// What the verify figure draws on each chart.
 struct Figure<'a> {
+    plan: &'a ReachPlan,
     block: &'a BlockReport,
     frame: &'a Frame,
     runs: &'a [Run],
     cex: Option<&'a [(f64, f64)]>,
+    colours: ModeColours,
 }
 
 impl Figure<'_> {
@@ -324,7 +373,8 @@ impl Figure<'_> {
         modes.sort();
         modes.dedup();
         for mode in modes {
-            let c = mode_colour(mode);
+            let name = mode.and_then(|m| block.modes.get(m));
+            let c = self.colours.of(name.map(String::as_str));
             let shown = if only.is_some() && mode != only { None } else { Some(mode) };
             for e in block.flowpipe.iter().filter(|e| Some(self.mode_of(&e.branch)) == shown) {
                 let b = boxed(&e.bounds, &e.params);
@@ -338,7 +388,7 @@ impl Figure<'_> {
                     .draw_series([Rectangle::new([(x[0], y[0]), (x[1], y[1])], c.mix(0.22).filled())])
                     .map_err(|e| err(&e))?;
             }
-            let label = match mode.and_then(|m| block.modes.get(m)) {
+            let label = match name {
                 Some(name) => format!("reachable set, mode {name}"),
                 None => "reachable set".to_string(),
             };
@@ -347,8 +397,7 @@ impl Figure<'_> {
         // Where the analysis stopped (on the panel of its branch's mode).
         if let Some(u) = &block.unknown
             && (only.is_none() || u.branch.is_empty() || self.mode_of(&u.branch) == only)
-            && let b = boxed(&u.cell, &u.params)
-            && let (Some(x), Some(y)) = (span_of(ax, u.t, &b), span_of(ay, u.t, &b))
+            && let (Some(x), Some(y)) = (stopped_span(self.plan, ax, u), stopped_span(self.plan, ay, u))
             && let (Some(x), Some(y)) = (inside(x, plot.x), inside(y, plot.y))
         {
             chart
