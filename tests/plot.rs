@@ -270,12 +270,12 @@ fn count_text(svg: &str, text: &str) -> usize {
     texts(svg).iter().filter(|t| *t == text).count()
 }
 
-/// The first two colours of the palette: the first and second mode of a planner.
+/// The first two colours of the palette: the first and second mode name in sorted order.
 const FIRST_MODE: &str = "#1F77B4";
 const SECOND_MODE: &str = "#FF7F0E";
 
 /// `Alternate` switches flip, hold, flip at steps 0, 1, 2: each box takes the colour of
-/// the mode in force at its step (modes `hold, flip`: hold first).
+/// the mode in force at its step (colours by sorted name: flip first, then hold).
 #[test]
 fn each_box_has_the_colour_of_its_step_mode() {
     let (report, figs) = verify_plot("tests/engine/switched.hnn", Some("t,x"), 0, "switched");
@@ -286,7 +286,7 @@ fn each_box_has_the_colour_of_its_step_mode() {
     let px = check_figure(&report, &figs);
     assert!(px[0].1.blue > 1_000, "{:?}", px[0].1);
     let svg = std::fs::read_to_string(figs.join("Alternate_on_Above.svg")).unwrap();
-    assert_eq!((boxes_of(&svg, FIRST_MODE).len(), boxes_of(&svg, SECOND_MODE).len()), (1, 2), "hold once, flip twice");
+    assert_eq!((boxes_of(&svg, FIRST_MODE).len(), boxes_of(&svg, SECOND_MODE).len()), (2, 1), "flip twice, hold once");
     assert!(svg.contains("reachable set, mode hold") && svg.contains("reachable set, mode flip"));
 }
 
@@ -347,4 +347,304 @@ fn an_unsafe_block_with_a_flowpipe_draws_both() {
         assert_eq!(svg.matches("stroke=\"#D62728\" stroke-width=\"3\"").count(), n + 1, "{n} panel(s)");
         assert!(svg.contains("counterexample: high"));
     }
+}
+
+/// The sets spec of the tests below: a clock `t` from 2 s, `g` set from 50 to 0 at
+/// t = 3 (1 s after the start), `y` never on the axes; two planners with the same modes
+/// declared in opposite orders.
+fn sets_spec(dir: &Path) -> PathBuf {
+    let nets = common::root().join("tests/engine/nets");
+    let net = |name: &str| nets.join(name).display().to_string();
+    let ramp = "initial { x in [0, 0.1]; g = 50; y in [0, 1]; t = 2 }\n    at t = 3 { g = 0 }";
+    let flat = "initial { x in [0, 0.1]; g = 0; y in [0, 1]; t = 2 }";
+    let text = format!(
+        r#"system Ramp {{
+    state x: m
+    state g: m
+    state y: m
+    state t: s
+    input u: m/s in [-2, 2]
+    der x = u
+    der g = 0
+    der y = 0
+    der t = 1
+}}
+network one = "{one}"
+planner Push for Ramp {{
+    every 0.5 s
+    u = one(x)
+}}
+scenario Target for Ramp {{
+    {ramp}
+    reach there {{ x <= g + 2.5 }} at 2 s
+    horizon 3 s
+}}
+scenario Phased for Ramp {{
+    {ramp}
+    unsafe hot {{ x >= g + 3.5 }}
+    horizon 3 s
+}}
+scenario Windowed for Ramp {{
+    {flat}
+    unsafe late {{ x >= 3.5 }} during [0.5 s, 1 s]
+    horizon 3 s
+}}
+scenario Elsewhere for Ramp {{
+    {flat}
+    unsafe far {{ y >= 5 }} during [0.5 s, 1 s]
+    window w over x in [0, 10] avoiding {{ y >= 5 }}
+    horizon 3 s
+}}
+verify Push on Target {{ expect safe }}
+verify Push on Phased {{ expect safe }}
+verify Push on Windowed {{ expect safe }}
+verify Push on Elsewhere {{ }}
+
+system Line {{
+    state y: m
+    input u: m/s in [-2, 2]
+    der y = u
+}}
+network side = "{side}"
+network go_left = "{left}"
+network go_right = "{right}"
+planner LeftFirst for Line {{
+    every 0.5 s
+    behavior side(y) {{
+        left if side < 0
+        right otherwise
+    }}
+    trigger once
+    mode left {{ u = go_left(y) }}
+    mode right {{ u = go_right(y) }}
+}}
+planner RightFirst for Line {{
+    every 0.5 s
+    behavior side(y) {{
+        right if side >= 0
+        left otherwise
+    }}
+    trigger once
+    mode right {{ u = go_right(y) }}
+    mode left {{ u = go_left(y) }}
+}}
+scenario Apart for Line {{
+    initial {{ y in [-1, 0.5] }}
+    horizon 1 s
+}}
+verify LeftFirst on Apart {{ }}
+verify RightFirst on Apart {{ }}
+"#,
+        one = net("const_one.json"),
+        side = net("identity.json"),
+        left = net("const_minus_one.json"),
+        right = net("const_one.json"),
+    );
+    let path = dir.join("sets.hnn");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The plans and report entries of the sets spec, by `PLANNER on SCENARIO`.
+struct SetsRun {
+    dir: PathBuf,
+    plans: Vec<hnnc::plan::ReachPlan>,
+    report: Report,
+}
+
+impl SetsRun {
+    fn new(name: &str) -> SetsRun {
+        let dir = out_dir(name);
+        let spec = sets_spec(&dir).display().to_string();
+        let (plan, report) = (dir.join("plan.json"), dir.join("report.json"));
+        let out = hnnc(&["plan", &spec, "-o", &plan.display().to_string()]);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = hnnc(&["verify", &spec, "--quiet", "--report", &report.display().to_string()]);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let file: PlanFile = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+        let report: Report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        SetsRun { dir, plans: file.plans, report }
+    }
+
+    fn block(&self, name: &str) -> (&hnnc::plan::ReachPlan, hnnc::report::BlockReport) {
+        let plan = self.plans.iter().find(|p| format!("{} on {}", p.planner, p.scenario) == name).unwrap();
+        let block = self.report.results.iter().find(|b| format!("{} on {}", b.planner, b.scenario) == name).unwrap();
+        (plan, block.clone())
+    }
+
+    /// The figure of `block` on `axes`, written and rendered: its SVG and its pixels.
+    fn figure(
+        &self,
+        plan: &hnnc::plan::ReachPlan,
+        block: &hnnc::report::BlockReport,
+        axes: (Axis, Axis),
+        file: &str,
+    ) -> (String, tiny_skia::Pixmap) {
+        let svg = match plot::svg(plan, block, &[], axes) {
+            Ok(s) => s,
+            Err(e) => panic!("{file}: {e}"),
+        };
+        let path = self.dir.join(file);
+        std::fs::write(&path, &svg).unwrap();
+        render(&path);
+        (svg, pixmap(&path))
+    }
+}
+
+/// The rendered figure's pixels.
+fn pixmap(svg_path: &Path) -> tiny_skia::Pixmap {
+    let tree = usvg::Tree::from_str(&std::fs::read_to_string(svg_path).unwrap(), &usvg::Options::default()).unwrap();
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).unwrap();
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap
+}
+
+/// The pixels of the chart (left of the legend, 760 pixels wide) whose colour passes `keep`.
+fn chart_pixels(p: &tiny_skia::Pixmap, keep: impl Fn(i32, i32, i32) -> bool) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for (k, px) in p.pixels().iter().enumerate() {
+        let (x, y) = (k as u32 % p.width(), k as u32 / p.width());
+        let c = px.demultiply();
+        if x < 760 && keep(c.red() as i32, c.green() as i32, c.blue() as i32) {
+            out.push((x, y));
+        }
+    }
+    out
+}
+
+/// The columns and rows a set of pixels spans.
+fn extent(px: &[(u32, u32)]) -> Option<([u32; 2], [u32; 2])> {
+    let xs = px.iter().map(|p| p.0);
+    let ys = px.iter().map(|p| p.1);
+    Some(([xs.clone().min()?, xs.max()?], [ys.clone().min()?, ys.max()?]))
+}
+
+/// Red tints of any opacity (unsafe sets), not magenta, orange or yellow.
+fn reddish(r: i32, g: i32, b: i32) -> bool {
+    r > g + 10 && r > b + 10 && (g - b).abs() < 12
+}
+fn greenish(r: i32, g: i32, b: i32) -> bool {
+    g > r + 60 && g > b + 60
+}
+fn bluish(r: i32, g: i32, b: i32) -> bool {
+    b > r + 20 && b >= g
+}
+fn magenta(r: i32, g: i32, b: i32) -> bool {
+    r > g + 80 && b > g + 80
+}
+
+/// A reach target over `g` (50 until the update 1 s after the start, then 0) at 2 s is
+/// drawn at its instant, read with g = 0: on the clock axis a segment at t = 4, below the
+/// flowpipe's top (x <= 2.5, the flowpipe reaches 3.1).
+#[test]
+fn a_reach_target_follows_the_updates() {
+    let run = SetsRun::new("reach-phase");
+    let (plan, block) = run.block("Push on Target");
+    let (svg, px) = run.figure(plan, &block, (Axis::State(3), Axis::State(0)), "target.svg");
+    assert!(svg.contains("reach there at 2.0 s"), "{:?}", texts(&svg));
+    let green = chart_pixels(&px, greenish);
+    let Some((gx, gy)) = extent(&green) else { panic!("no reach target drawn") };
+    assert!(gx[1] - gx[0] <= 8, "drawn over {gx:?}, not at its instant");
+    let Some((_, by)) = extent(&chart_pixels(&px, bluish)) else { panic!("no flowpipe") };
+    assert!(gy[0] > by[0] + 20, "the target's top {gy:?} should be below the flowpipe's {by:?} (read at g = 0)");
+    // On the time axis too: at its instant, read at g = 0.
+    let (_, px) = run.figure(plan, &block, (Axis::Time, Axis::State(0)), "target_time.svg");
+    let (gx, gy) = extent(&chart_pixels(&px, greenish)).unwrap();
+    let (_, by) = extent(&chart_pixels(&px, bluish)).unwrap();
+    assert!(gx[1] - gx[0] <= 8 && gy[0] > by[0] + 20, "{gx:?} {gy:?} {by:?}");
+}
+
+/// The stopped cell of an UNKNOWN block spans its step on a time axis (the report's
+/// time is a point, the clock in the cell too).
+#[test]
+fn the_stopped_cell_is_visible_on_a_time_axis() {
+    let run = SetsRun::new("stopped");
+    let (plan, mut block) = run.block("Push on Target");
+    block.verdict = "unknown".into();
+    block.unknown = Some(hnnc::report::UnknownReport {
+        step: 2,
+        t: [1.0, 1.0],
+        branch: Vec::new(),
+        cell: vec![[1.0, 1.1], [0.0, 0.0], [0.0, 1.0], [3.0, 3.0]],
+        params: Vec::new(),
+        why: "test".into(),
+        stopped: "the time limit was reached".into(),
+    });
+    let flow_w = |px: &tiny_skia::Pixmap| extent(&chart_pixels(px, bluish)).map_or(0, |(x, _)| x[1] - x[0]);
+    for (axes, file) in [((Axis::Time, Axis::State(0)), "time.svg"), ((Axis::State(3), Axis::State(0)), "clock.svg")] {
+        let (svg, px) = run.figure(plan, &block, axes, file);
+        assert!(svg.contains("analysis stopped (step 2)"));
+        let Some((mx, _)) = extent(&chart_pixels(&px, magenta)) else {
+            panic!("{file}: the stopped cell is invisible")
+        };
+        // One step of six: a sixth of the flowpipe's width, at least half of it.
+        assert!(f64::from(mx[1] - mx[0]) >= f64::from(flow_w(&px)) / 12.0, "{file}: {mx:?}");
+    }
+}
+
+/// A set valid from an update on, and a `during` window, are drawn over their times only.
+#[test]
+fn phases_and_windows_are_clipped_in_time() {
+    let run = SetsRun::new("clipped");
+    let (plan, block) = run.block("Push on Phased");
+    let (_, px) = run.figure(plan, &block, (Axis::Time, Axis::State(0)), "phased.svg");
+    let (fx, _) = extent(&chart_pixels(&px, bluish)).unwrap();
+    let Some((rx, _)) = extent(&chart_pixels(&px, reddish)) else { panic!("the set from 1 s on is missing") };
+    // The flowpipe spans 0 to 3 s: the set starts a third of the way.
+    let third = fx[0] + (fx[1] - fx[0]) / 3;
+    assert!(rx[0] + 3 >= third, "the set starts at column {} before 1 s (column {third})", rx[0]);
+    let (plan, block) = run.block("Push on Windowed");
+    let (svg, px) = run.figure(plan, &block, (Axis::State(3), Axis::State(0)), "windowed.svg");
+    let (fx, _) = extent(&chart_pixels(&px, bluish)).unwrap();
+    let Some((rx, _)) = extent(&chart_pixels(&px, reddish)) else { panic!("the windowed set is missing") };
+    let col = |s: f64| f64::from(fx[0]) + s / 3.0 * f64::from(fx[1] - fx[0]);
+    assert!(f64::from(rx[0]) >= col(0.5) - 3.0 && f64::from(rx[1]) <= col(1.0) + 3.0, "{rx:?} not in [0.5, 1] s");
+    assert!(texts(&svg).join(" ").contains("unsafe late during [0.5, 1.0] s"));
+}
+
+/// Sets with no constraint on the axes are named in the legend, not drawn over the plot.
+#[test]
+fn a_set_off_the_axes_does_not_flood_the_figure() {
+    let run = SetsRun::new("off-axes");
+    let (plan, block) = run.block("Push on Elsewhere");
+    let (svg, px) = run.figure(plan, &block, (Axis::Time, Axis::State(0)), "elsewhere.svg");
+    let red = chart_pixels(&px, reddish);
+    assert!(red.len() < 50, "{} red pixels", red.len());
+    let legend = texts(&svg).join(" ");
+    assert!(legend.contains("unsafe far during [0.5, 1.0] s (not on these axes)"), "{legend}");
+    assert!(legend.contains("avoided by window w (not on these axes)"), "{legend}");
+}
+
+/// Two planners with the modes `left` and `right` declared in opposite orders: each mode
+/// has one colour in both figures (they render alike).
+#[test]
+fn a_mode_has_one_colour_in_every_figure() {
+    let run = SetsRun::new("mode-colours");
+    let orders: Vec<Vec<String>> =
+        run.report.results.iter().filter(|b| b.scenario == "Apart").map(|b| b.modes.clone()).collect();
+    assert_eq!(orders, [["left", "right"], ["right", "left"]], "the planners' orders differ");
+    let mut counts = Vec::new();
+    for name in ["LeftFirst on Apart", "RightFirst on Apart"] {
+        let (plan, block) = run.block(name);
+        let (svg, px) = run.figure(plan, &block, (Axis::Time, Axis::State(0)), &format!("{}.svg", block.planner));
+        let (blue, orange) = (boxes_of(&svg, FIRST_MODE).len(), boxes_of(&svg, SECOND_MODE).len());
+        let orange_px = chart_pixels(&px, |r, g, b| r > b + 60 && g > b + 20 && r > g).len();
+        counts.push((blue, orange, chart_pixels(&px, bluish).len(), orange_px));
+    }
+    assert_eq!(counts[0], counts[1], "blue, orange boxes and pixels of each figure");
+}
+
+/// Legend labels are wrapped to the panel, never cut.
+#[test]
+fn legend_labels_are_whole() {
+    let run = SetsRun::new("legend");
+    let (plan, block) = run.block("Push on Phased");
+    let (svg, _) = run.figure(plan, &block, (Axis::Time, Axis::State(0)), "legend.svg");
+    let all = texts(&svg);
+    assert!(!all.iter().any(|t| t.ends_with('…')), "{all:?}");
+    let joined = all.join(" ");
+    assert!(joined.contains("unsafe hot from 1.0 s after the start"), "{all:?}");
+    // Too long for one line of the 300-pixel panel at 17 pixels: wrapped.
+    assert!(!all.iter().any(|t| t.contains("unsafe hot from 1.0 s after the start")), "{all:?}");
 }
