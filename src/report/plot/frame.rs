@@ -188,17 +188,20 @@ pub(super) fn tick(v: f64, width: f64) -> String {
 }
 
 /// A width in pixels that `text` at `font` pixels does not exceed in common sans-serif
-/// fonts (no font is loaded: the viewer lays the text out, so this errs wide, per
-/// character class, from DejaVu Sans, the widest usual fallback).
+/// fonts (no font is loaded: the viewer lays the text out). The widths per character
+/// class are DejaVu Sans's, the widest usual fallback, rounded up; Arial, Helvetica and
+/// Liberation Sans are narrower.
 pub(super) fn text_px(text: &str, font: f64) -> f64 {
     let em: f64 = text
         .chars()
         .map(|c| match c {
-            'i' | 'j' | 'l' | '.' | ',' | ':' | ';' | '|' | '!' | '\'' => 0.32,
-            ' ' | 'f' | 'r' | 't' | '(' | ')' | '[' | ']' | '-' => 0.45,
-            'm' | 'w' | 'M' | 'W' => 1.0,
+            'i' | 'j' | 'l' => 0.3,
+            '.' | ',' | ':' | ';' | '|' | '!' | '\'' | ' ' => 0.34,
+            'f' | 'r' | 't' | '(' | ')' | '[' | ']' | '-' => 0.42,
+            'm' | 'w' => 0.98,
+            'M' | 'W' => 1.0,
             'A'..='Z' => 0.8,
-            c if c.is_ascii() => 0.66,
+            c if c.is_ascii() => 0.64,
             _ => 1.0,
         })
         .sum();
@@ -255,7 +258,7 @@ impl Legend {
     pub fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let err = |e: &dyn std::fmt::Display| format!("cannot draw the figure: {e}");
         let x0 = 8;
-        let max = (f64::from(area.dim_in_pixel().0) - f64::from(x0 + KEY_W) - 6.0).max(40.0);
+        let max = (f64::from(area.dim_in_pixel().0) - f64::from(x0 + KEY_W) - 4.0).max(40.0);
         let mut y = 52;
         let font = ("sans-serif", LEGEND_FONT).into_font().color(&BLACK);
         for (label, key) in &self.0 {
