@@ -1,6 +1,7 @@
 //! `hnnc lsp` as a process, spoken to in JSON-RPC over stdio: diagnostics on open and on
 //! change (with UTF-16 ranges after non-ASCII text), hover, definition (also into an
-//! imported file), document symbols, shutdown and exit.
+//! imported file), document symbols, shutdown and exit. Also: the TextMate grammar knows
+//! every keyword of the pest grammar.
 
 mod common;
 
@@ -243,4 +244,31 @@ fn time_windows_are_members_and_their_constants_lead_home() {
     assert_eq!(children, ["far", "held"], "{symbols}");
     shut(c);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn textmate_grammar_has_every_keyword_of_the_pest_grammar() {
+    let root = common::root();
+    let pest = std::fs::read_to_string(root.join("grammar/hnn.pest")).unwrap_or_default();
+    let keywords: Vec<&str> = pest
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("k_")?.split_once("= @{ \"")?.1.split('"').next())
+        .collect();
+    assert!(keywords.len() > 50 && keywords.contains(&"elseif"), "{keywords:?}");
+    let tm = std::fs::read_to_string(root.join("docs/editors/hnn.tmLanguage.json")).unwrap_or_default();
+    let tm: Value = serde_json::from_str(&tm).unwrap_or(Value::Null);
+    let mut words: Vec<String> = Vec::new();
+    for p in tm["patterns"].as_array().cloned().unwrap_or_default() {
+        if !p["name"].as_str().unwrap_or("").starts_with("keyword.") {
+            continue;
+        }
+        let re = p["match"].as_str().unwrap_or("");
+        if let Some(alts) = re.strip_prefix("\\b(").and_then(|r| r.strip_suffix(")\\b")) {
+            words.extend(alts.split('|').map(String::from));
+        }
+    }
+    let missing: Vec<&&str> = keywords.iter().filter(|k| !words.iter().any(|w| w == **k)).collect();
+    assert!(missing.is_empty(), "keywords missing from the TextMate grammar: {missing:?}");
+    let extra: Vec<&String> = words.iter().filter(|w| !keywords.contains(&w.as_str())).collect();
+    assert!(extra.is_empty(), "TextMate keywords the grammar does not have: {extra:?}");
 }
