@@ -48,39 +48,42 @@ pub fn diagnostics(checked: &Checked, file: Option<FileId>) -> Vec<lsp_types::Di
         .diagnostics
         .iter()
         .filter(|d| d.primary.as_ref().is_none_or(|p| p.file == file))
-        .map(|d| {
-            let range = d.primary.as_ref().map_or_else(Default::default, |p| lines.range(p.span.start, p.span.end));
-            let mut message = d.message.clone();
-            for h in &d.hints {
-                message.push_str(&format!("\nhelp: {h}"));
-            }
-            for n in &d.notes {
-                message.push_str(&format!("\nnote: {n}"));
-            }
-            let related: Vec<DiagnosticRelatedInformation> = d
-                .secondary
-                .iter()
-                .filter_map(|l| {
-                    let other = LineIndex::new(checked.sources.text(l.file));
-                    let uri = path_to_uri(Path::new(checked.sources.name(l.file)))?;
-                    Some(DiagnosticRelatedInformation {
-                        location: Location { uri, range: other.range(l.span.start, l.span.end) },
-                        message: l.message.clone(),
-                    })
-                })
-                .collect();
-            lsp_types::Diagnostic {
-                range,
-                severity: Some(match d.severity {
-                    Severity::Error => DiagnosticSeverity::ERROR,
-                    Severity::Warning => DiagnosticSeverity::WARNING,
-                }),
-                code: Some(NumberOrString::String(d.code.as_str().to_string())),
-                source: Some("hnnc".to_string()),
-                message,
-                related_information: (!related.is_empty()).then_some(related),
-                ..Default::default()
-            }
-        })
+        .map(|d| diagnostic(checked, &lines, d))
         .collect()
+}
+
+/// One diagnostic of the file that `lines` indexes.
+pub fn diagnostic(checked: &Checked, lines: &LineIndex, d: &crate::diag::Diagnostic) -> lsp_types::Diagnostic {
+    let range = d.primary.as_ref().map_or_else(Default::default, |p| lines.range(p.span.start, p.span.end));
+    let mut message = d.message.clone();
+    for h in &d.hints {
+        message.push_str(&format!("\nhelp: {h}"));
+    }
+    for n in &d.notes {
+        message.push_str(&format!("\nnote: {n}"));
+    }
+    let related: Vec<DiagnosticRelatedInformation> = d
+        .secondary
+        .iter()
+        .filter_map(|l| {
+            let other = LineIndex::new(checked.sources.text(l.file));
+            let uri = path_to_uri(Path::new(checked.sources.name(l.file)))?;
+            Some(DiagnosticRelatedInformation {
+                location: Location { uri, range: other.range(l.span.start, l.span.end) },
+                message: l.message.clone(),
+            })
+        })
+        .collect();
+    lsp_types::Diagnostic {
+        range,
+        severity: Some(match d.severity {
+            Severity::Error => DiagnosticSeverity::ERROR,
+            Severity::Warning => DiagnosticSeverity::WARNING,
+        }),
+        code: Some(NumberOrString::String(d.code.as_str().to_string())),
+        source: Some("hnnc".to_string()),
+        message,
+        related_information: (!related.is_empty()).then_some(related),
+        ..Default::default()
+    }
 }

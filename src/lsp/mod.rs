@@ -1,13 +1,19 @@
 //! `hnnc lsp`: a language server over stdio. Full-document sync; on every open and change
 //! the checker runs on the unsaved text (imports read from open buffers first, then the
-//! disk) and its diagnostics are published; hover, go to definition and the outline come
-//! from an index of the same files.
+//! disk) and its diagnostics are published, also for the open files that import it;
+//! hover, go to definition, the outline, completion, semantic tokens, quick fixes and
+//! rename come from an index of the same files.
 //!
 //! Invariant: never crashes on a document, whatever it holds; answers `shutdown`/`exit`.
 
+mod complete;
 mod convert;
+mod fix;
 mod index;
+mod lex;
 mod position;
+mod rename;
+mod tokens;
 
 use crate::check::{self, Checked, DiskFiles, MemFiles, Options};
 use index::{DefKind, Index, Target};
@@ -15,15 +21,23 @@ use lsp_server::{Connection, ErrorCode, Message, Notification, Request, Response
 use lsp_types::notification::{
     DidChangeTextDocument, DidCloseTextDocument, DidOpenTextDocument, Notification as _, PublishDiagnostics,
 };
-use lsp_types::request::{DocumentSymbolRequest, GotoDefinition, HoverRequest, Request as _};
+use lsp_types::request::{
+    CodeActionRequest, Completion, DocumentSymbolRequest, GotoDefinition, HoverRequest, PrepareRenameRequest, Rename,
+    Request as _, SemanticTokensFullRequest,
+};
 use lsp_types::{
-    DocumentSymbol, DocumentSymbolResponse, GotoDefinitionResponse, Hover, HoverContents, HoverProviderCapability,
-    InitializeResult, Location, MarkupContent, MarkupKind, OneOf, PublishDiagnosticsParams, ServerCapabilities,
-    ServerInfo, SymbolKind, TextDocumentSyncCapability, TextDocumentSyncKind, Uri,
+    CodeActionProviderCapability, CompletionOptions, CompletionResponse, DocumentSymbol, DocumentSymbolResponse,
+    GotoDefinitionResponse, Hover, HoverContents, HoverProviderCapability, InitializeResult, Location, MarkupContent,
+    MarkupKind, OneOf, PrepareRenameResponse, PublishDiagnosticsParams, RenameOptions, SemanticTokens,
+    SemanticTokensFullOptions, SemanticTokensOptions, SemanticTokensResult, SemanticTokensServerCapabilities,
+    ServerCapabilities, ServerInfo, SymbolKind, TextDocumentSyncCapability, TextDocumentSyncKind, TextEdit, Uri,
+    WorkspaceEdit,
 };
 use position::LineIndex;
-use std::collections::HashMap;
-use std::path::PathBuf;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
 
 /// Runs the server on stdin/stdout until the client says `exit`.
 pub fn run_stdio() -> Result<(), String> {
@@ -52,6 +66,22 @@ pub fn serve(conn: &Connection) -> Result<(), String> {
         hover_provider: Some(HoverProviderCapability::Simple(true)),
         definition_provider: Some(OneOf::Left(true)),
         document_symbol_provider: Some(OneOf::Left(true)),
+        completion_provider: Some(CompletionOptions {
+            trigger_characters: Some(vec![".".into()]),
+            ..CompletionOptions::default()
+        }),
+        semantic_tokens_provider: Some(SemanticTokensServerCapabilities::SemanticTokensOptions(
+            SemanticTokensOptions {
+                legend: tokens::legend(),
+                full: Some(SemanticTokensFullOptions::Bool(true)),
+                ..SemanticTokensOptions::default()
+            },
+        )),
+        code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+        rename_provider: Some(OneOf::Right(RenameOptions {
+            prepare_provider: Some(true),
+            work_done_progress_options: Default::default(),
+        })),
         ..ServerCapabilities::default()
     };
     let init = InitializeResult {
@@ -99,16 +129,40 @@ impl Server<'_> {
             }
             DidCloseTextDocument::METHOD => {
                 if let Ok(p) = serde_json::from_value::<lsp_types::DidCloseTextDocumentParams>(n.params) {
-                    self.docs.remove(p.text_document.uri.as_str());
+                    let uri = p.text_document.uri.as_str().to_string();
+                    self.docs.remove(&uri);
                     self.publish(p.text_document.uri, Vec::new());
+                    // Its importers now read it from the disk.
+                    self.analyse_importers(&uri);
                 }
             }
             _ => {}
         }
     }
 
-    /// Checks the document with every open buffer overlaid on the disk, and publishes.
+    /// Checks the document, then the open documents that import it (their diagnostics
+    /// and indexes depend on its text).
     fn analyse(&mut self, uri: &str) {
+        self.analyse_one(uri);
+        self.analyse_importers(uri);
+    }
+
+    fn analyse_importers(&mut self, uri: &str) {
+        let Some(path) = convert::uri_to_path(uri).map(|p| crate::check::files::normalise(&p)) else { return };
+        let reads = |c: &Checked| c.sources.ids().any(|f| Path::new(c.sources.name(f)) == path);
+        let importers: Vec<String> = self
+            .docs
+            .iter()
+            .filter(|(u, d)| u.as_str() != uri && d.analysis.as_ref().is_some_and(|(c, _)| reads(c)))
+            .map(|(u, _)| u.clone())
+            .collect();
+        for u in importers {
+            self.analyse_one(&u);
+        }
+    }
+
+    /// Checks the document with every open buffer overlaid on the disk, and publishes.
+    fn analyse_one(&mut self, uri: &str) {
         let Some(path) = convert::uri_to_path(uri) else { return };
         let disk = DiskFiles;
         let mut files = MemFiles::over(&disk);
@@ -136,13 +190,30 @@ impl Server<'_> {
 
     fn request(&mut self, req: Request) -> Response {
         let id = req.id.clone();
+        let params = req.params;
         let result = match req.method.as_str() {
-            HoverRequest::METHOD => serde_json::from_value::<lsp_types::HoverParams>(req.params)
-                .map(|p| serde_json::to_value(self.hover(&p.text_document_position_params)).unwrap_or_default()),
-            GotoDefinition::METHOD => serde_json::from_value::<lsp_types::GotoDefinitionParams>(req.params)
-                .map(|p| serde_json::to_value(self.definition(&p.text_document_position_params)).unwrap_or_default()),
-            DocumentSymbolRequest::METHOD => serde_json::from_value::<lsp_types::DocumentSymbolParams>(req.params)
-                .map(|p| serde_json::to_value(self.symbols(p.text_document.uri.as_str())).unwrap_or_default()),
+            HoverRequest::METHOD => {
+                answer(params, |p: lsp_types::HoverParams| Ok(self.hover(&p.text_document_position_params)))
+            }
+            GotoDefinition::METHOD => answer(params, |p: lsp_types::GotoDefinitionParams| {
+                Ok(self.definition(&p.text_document_position_params))
+            }),
+            DocumentSymbolRequest::METHOD => {
+                answer(params, |p: lsp_types::DocumentSymbolParams| Ok(self.symbols(p.text_document.uri.as_str())))
+            }
+            Completion::METHOD => answer(params, |p: lsp_types::CompletionParams| {
+                Ok(self.completion(&p.text_document_position).map(CompletionResponse::Array))
+            }),
+            SemanticTokensFullRequest::METHOD => answer(params, |p: lsp_types::SemanticTokensParams| {
+                Ok(self.semantic_tokens(p.text_document.uri.as_str()))
+            }),
+            CodeActionRequest::METHOD => {
+                answer(params, |p: lsp_types::CodeActionParams| Ok(self.code_actions(&p.text_document.uri, p.range)))
+            }
+            PrepareRenameRequest::METHOD => {
+                answer(params, |p: lsp_types::TextDocumentPositionParams| self.prepare_rename(&p))
+            }
+            Rename::METHOD => answer(params, |p: lsp_types::RenameParams| self.rename(&p)),
             _ => {
                 return Response::new_err(
                     id,
@@ -153,7 +224,7 @@ impl Server<'_> {
         };
         match result {
             Ok(v) => Response::new_ok(id, v),
-            Err(e) => Response::new_err(id, ErrorCode::InvalidParams as i32, e.to_string()),
+            Err((code, e)) => Response::new_err(id, code as i32, e),
         }
     }
 
@@ -220,6 +291,95 @@ impl Server<'_> {
         Some(GotoDefinitionResponse::Scalar(location))
     }
 
+    fn completion(&self, p: &lsp_types::TextDocumentPositionParams) -> Option<Vec<lsp_types::CompletionItem>> {
+        let doc = self.docs.get(p.text_document.uri.as_str())?;
+        let (checked, index) = doc.analysis.as_ref()?;
+        let root = checked.root?;
+        // The buffer, not the checked text: they are the same unless the file was too big.
+        let offset = LineIndex::new(&doc.text).offset(p.position);
+        Some(complete::complete(&doc.text, offset, root, index, &self.options.stdlib))
+    }
+
+    fn semantic_tokens(&self, uri: &str) -> Option<SemanticTokensResult> {
+        let (checked, index) = self.docs.get(uri)?.analysis.as_ref()?;
+        let root = checked.root?;
+        let data = tokens::tokens(checked.sources.text(root), root, index);
+        Some(SemanticTokensResult::Tokens(SemanticTokens { result_id: None, data }))
+    }
+
+    fn code_actions(&self, uri: &Uri, range: lsp_types::Range) -> Option<lsp_types::CodeActionResponse> {
+        let (checked, _) = self.docs.get(uri.as_str())?.analysis.as_ref()?;
+        Some(fix::actions(checked, checked.root?, uri, range))
+    }
+
+    /// The declaration under a position, if it may be renamed.
+    fn rename_target(
+        &self,
+        p: &lsp_types::TextDocumentPositionParams,
+    ) -> Result<Option<(lsp_types::Range, rename::Key)>, (ErrorCode, String)> {
+        let Some((checked, index, range, Target::Def(d))) = self.target_at(p) else { return Ok(None) };
+        let Some(key) = rename::key(checked, index, d) else { return Ok(None) };
+        let stdlib = crate::check::files::normalise(&self.options.stdlib);
+        if crate::check::files::normalise(Path::new(&key.file)).starts_with(&stdlib) {
+            let msg = format!("`{}` is declared in the standard library, which cannot be renamed", key.name);
+            return Err((ErrorCode::InvalidRequest, msg));
+        }
+        Ok(Some((range, key)))
+    }
+
+    fn prepare_rename(
+        &self,
+        p: &lsp_types::TextDocumentPositionParams,
+    ) -> Result<Option<PrepareRenameResponse>, (ErrorCode, String)> {
+        Ok(self
+            .rename_target(p)?
+            .map(|(range, key)| PrepareRenameResponse::RangeWithPlaceholder { range, placeholder: key.name }))
+    }
+
+    /// Renames in every file some open document's analysis read; each file's places come
+    /// from the analysis rooted at it when it is open (its freshest text).
+    fn rename(&self, p: &lsp_types::RenameParams) -> Result<Option<WorkspaceEdit>, (ErrorCode, String)> {
+        let new = p.new_name.as_str();
+        if !lex::is_name(new) {
+            let msg = format!("`{new}` is not a name: a letter or `_`, then letters, digits or `_`, and no keyword");
+            return Err((ErrorCode::InvalidParams, msg));
+        }
+        let Some((_, key)) = self.rename_target(&p.text_document_position)? else { return Ok(None) };
+        let analyses: Vec<&(Checked, Index)> = self.docs.values().filter_map(|d| d.analysis.as_ref()).collect();
+        let mut done: HashSet<String> = HashSet::new();
+        let mut changes: HashMap<Uri, Vec<TextEdit>> = HashMap::new();
+        for roots in [true, false] {
+            for (checked, index) in &analyses {
+                for file in checked.sources.ids() {
+                    let name = checked.sources.name(file);
+                    if (checked.root == Some(file)) != roots || done.contains(name) {
+                        continue;
+                    }
+                    done.insert(name.to_string());
+                    let ranges = rename::places(checked, index, &key, file);
+                    if let (false, Some(uri)) = (ranges.is_empty(), self.uri_of(name)) {
+                        let edits = ranges.into_iter().map(|range| TextEdit { range, new_text: new.to_string() });
+                        changes.entry(uri).or_default().extend(edits);
+                    }
+                }
+            }
+        }
+        Ok(Some(WorkspaceEdit { changes: Some(changes), ..WorkspaceEdit::default() }))
+    }
+
+    /// The URI of a file: the client's own when the file is open.
+    fn uri_of(&self, name: &str) -> Option<Uri> {
+        let path = crate::check::files::normalise(Path::new(name));
+        let open = self
+            .docs
+            .keys()
+            .find(|u| convert::uri_to_path(u).is_some_and(|p| crate::check::files::normalise(&p) == path));
+        match open {
+            Some(u) => u.parse().ok(),
+            None => convert::path_to_uri(&path),
+        }
+    }
+
     #[allow(deprecated)] // `DocumentSymbol::deprecated` must still be set
     fn symbols(&self, uri: &str) -> Option<DocumentSymbolResponse> {
         let (checked, index) = self.docs.get(uri)?.analysis.as_ref()?;
@@ -257,4 +417,15 @@ impl Server<'_> {
             .collect();
         Some(DocumentSymbolResponse::Nested(tops))
     }
+}
+
+/// Decodes a request's parameters, runs the handler, and encodes its answer; bad
+/// parameters are an error answer, never a crash.
+fn answer<P: DeserializeOwned, R: Serialize>(
+    params: serde_json::Value,
+    f: impl FnOnce(P) -> Result<R, (ErrorCode, String)>,
+) -> Result<serde_json::Value, (ErrorCode, String)> {
+    let p = serde_json::from_value::<P>(params).map_err(|e| (ErrorCode::InvalidParams, e.to_string()))?;
+    let r = f(p)?;
+    serde_json::to_value(r).map_err(|e| (ErrorCode::InternalError, e.to_string()))
 }
