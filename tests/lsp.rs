@@ -1,7 +1,7 @@
 //! `hnnc lsp` as a process, spoken to in JSON-RPC over stdio: diagnostics on open and on
 //! change (with UTF-16 ranges after non-ASCII text), hover, definition (also into an
-//! imported file), document symbols, shutdown and exit. Also: the TextMate grammar knows
-//! every keyword of the pest grammar.
+//! imported file), document symbols, completion, semantic tokens, quick fixes, rename,
+//! shutdown and exit. Also: the TextMate grammar knows every keyword of the pest grammar.
 
 mod common;
 
@@ -93,12 +93,60 @@ fn opened(uri: &str, text: &str) -> Client {
     let mut c = Client::start();
     c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
     c.notify("initialized", json!({}));
-    c.notify(
-        "textDocument/didOpen",
-        json!({"textDocument": {"uri": uri, "languageId": "hnn", "version": 1, "text": text}}),
-    );
+    c.open(uri, text);
     assert!(c.diagnostics(uri).is_empty());
     c
+}
+
+impl Client {
+    fn open(&mut self, uri: &str, text: &str) {
+        self.notify(
+            "textDocument/didOpen",
+            json!({"textDocument": {"uri": uri, "languageId": "hnn", "version": 1, "text": text}}),
+        );
+    }
+
+    /// The completion items at a position, as (label, kind).
+    fn complete(&mut self, uri: &str, line: usize, character: usize) -> Vec<(String, i64)> {
+        let r = self.request(
+            "textDocument/completion",
+            json!({"textDocument": {"uri": uri}, "position": {"line": line, "character": character}}),
+        );
+        let items = r["result"].as_array().cloned().unwrap_or_default();
+        items.iter().map(|i| (i["label"].as_str().unwrap_or("").to_string(), i["kind"].as_i64().unwrap_or(0))).collect()
+    }
+}
+
+/// A fresh folder with a network file `nets/k.json` (2 inputs, 1 output).
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hnnc-lsp-{tag}-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(dir.join("nets"));
+    std::fs::write(dir.join("nets/k.json"), common::json_net(2, 1)).unwrap_or_default();
+    dir
+}
+
+/// The byte offset of an LSP position in ASCII text.
+fn offset(text: &str, pos: &Value) -> usize {
+    let line = pos["line"].as_u64().unwrap_or(0) as usize;
+    let start: usize = text.split_inclusive('\n').take(line).map(str::len).sum();
+    start + pos["character"].as_u64().unwrap_or(0) as usize
+}
+
+/// `text` with LSP text edits applied (ASCII text; edits in any order, not overlapping).
+fn apply(text: &str, edits: &[Value]) -> String {
+    let mut spans: Vec<(usize, usize, String)> = edits
+        .iter()
+        .map(|e| {
+            let new = e["newText"].as_str().unwrap_or("").to_string();
+            (offset(text, &e["range"]["start"]), offset(text, &e["range"]["end"]), new)
+        })
+        .collect();
+    spans.sort_by_key(|s| std::cmp::Reverse(s.0));
+    let mut out = text.to_string();
+    for (a, b, new) in spans {
+        out.replace_range(a..b, &new);
+    }
+    out
 }
 
 /// Shuts the server down and waits for it.
@@ -242,6 +290,201 @@ fn time_windows_are_members_and_their_constants_lead_home() {
         .and_then(|s| s["children"].as_array().cloned())
         .map_or(vec![], |a| a.iter().filter_map(|s| s["name"].as_str().map(String::from)).collect());
     assert_eq!(children, ["far", "held"], "{symbols}");
+    shut(c);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// CompletionItemKind values of the protocol.
+const FUNCTION: i64 = 3;
+const FIELD: i64 = 5;
+const VARIABLE: i64 = 6;
+const MODULE: i64 = 9;
+const KEYWORD: i64 = 14;
+const STRUCT: i64 = 22;
+
+#[test]
+fn completion_offers_what_the_context_allows() {
+    let dir = scratch("complete");
+    let uri = uri_of(&dir.join("cart.hnn"));
+    let planner = "planner P for DoubleIntegrator { every 0.1 s; a = k(x, v) }";
+    let text = format!("import std.vehicles\nnetwork k = \"nets/k.json\"\n{planner}\n");
+    let mut c = opened(&uri, &text);
+    let has = |items: &[(String, i64)], label: &str, kind: i64| items.iter().any(|(l, k)| l == label && *k == kind);
+    let named = |items: &[(String, i64)], label: &str| items.iter().any(|(l, _)| l == label);
+
+    // Top level, on the empty last line: the item keywords, no member keywords or names.
+    let top = c.complete(&uri, 3, 0);
+    assert!(has(&top, "system", KEYWORD) && has(&top, "verify", KEYWORD), "{top:?}");
+    assert!(!named(&top, "state") && !named(&top, "x"), "{top:?}");
+
+    // Inside an expression (`k(x, |v)`): the system's states and inputs, networks, functions.
+    let expr = c.complete(&uri, 2, planner.find("v)").unwrap_or(0));
+    assert!(has(&expr, "v", FIELD) && has(&expr, "x", FIELD) && has(&expr, "a", VARIABLE), "{expr:?}");
+    assert!(has(&expr, "k", FUNCTION) && has(&expr, "sin", FUNCTION), "{expr:?}");
+    assert!(!named(&expr, "system") && !named(&expr, "every") && !named(&expr, "px"), "{expr:?}");
+
+    // At a planner statement: the planner's keywords and the names it may set.
+    let stmt = c.complete(&uri, 2, planner.find("every").unwrap_or(0));
+    assert!(has(&stmt, "behavior", KEYWORD) && has(&stmt, "mode", KEYWORD) && has(&stmt, "a", VARIABLE), "{stmt:?}");
+    assert!(!named(&stmt, "system") && !named(&stmt, "horizon"), "{stmt:?}");
+
+    // After `planner P for`: the systems.
+    let systems = c.complete(&uri, 2, "planner P for ".len());
+    assert!(has(&systems, "DoubleIntegrator", STRUCT) && has(&systems, "Unicycle", STRUCT), "{systems:?}");
+    assert!(!named(&systems, "k"), "{systems:?}");
+
+    // After `import std.`: the standard library's modules.
+    let std_mods = c.complete(&uri, 0, "import std.".len());
+    assert_eq!(std_mods, [("vehicles".to_string(), MODULE)]);
+    shut(c);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn semantic_tokens_classify_keywords_names_numbers_units_comments_strings() {
+    let dir = scratch("tokens");
+    let uri = uri_of(&dir.join("cart.hnn"));
+    let text = "import std.vehicles\n// the step\nconst dt = 0.1 s\nnetwork k = \"nets/k.json\"\n\
+                planner P for DoubleIntegrator { every dt; a = k(x, v) }\n";
+    let mut c = Client::start();
+    let init = c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
+    let legend = &init["result"]["capabilities"]["semanticTokensProvider"]["legend"];
+    let types: Vec<String> = legend["tokenTypes"]
+        .as_array()
+        .map_or(vec![], |a| a.iter().filter_map(|t| t.as_str().map(String::from)).collect());
+    let mods: Vec<String> = legend["tokenModifiers"]
+        .as_array()
+        .map_or(vec![], |a| a.iter().filter_map(|t| t.as_str().map(String::from)).collect());
+    c.notify("initialized", json!({}));
+    c.open(&uri, text);
+    assert!(c.diagnostics(&uri).is_empty());
+    let r = c.request("textDocument/semanticTokens/full", json!({"textDocument": {"uri": uri}}));
+    let data: Vec<u64> =
+        r["result"]["data"].as_array().map_or(vec![], |a| a.iter().filter_map(Value::as_u64).collect());
+    assert_eq!(data.len() % 5, 0, "{r}");
+    let lines: Vec<&str> = text.lines().collect();
+    let (mut line, mut col) = (0usize, 0usize);
+    let mut got: Vec<(String, String)> = Vec::new();
+    let mut declared: Vec<String> = Vec::new();
+    for t in data.chunks(5) {
+        if t[0] > 0 {
+            line += t[0] as usize;
+            col = 0;
+        }
+        col += t[1] as usize;
+        let word = lines.get(line).and_then(|l| l.get(col..col + t[2] as usize)).unwrap_or("?").to_string();
+        let kind = types.get(t[3] as usize).cloned().unwrap_or_default();
+        let is_decl = mods.iter().position(|m| m == "declaration").is_some_and(|i| t[4] & (1 << i) != 0);
+        if is_decl {
+            declared.push(word.clone());
+        }
+        got.push((word, kind));
+    }
+    let want = [
+        ("import", "keyword"),
+        ("std", "keyword"),
+        ("vehicles", "namespace"),
+        ("// the step", "comment"),
+        ("const", "keyword"),
+        ("dt", "variable"),
+        ("0.1", "number"),
+        ("s", "type"),
+        ("network", "keyword"),
+        ("k", "function"),
+        ("\"nets/k.json\"", "string"),
+        ("planner", "keyword"),
+        ("P", "class"),
+        ("for", "keyword"),
+        ("DoubleIntegrator", "struct"),
+        ("every", "keyword"),
+        ("dt", "variable"),
+        ("a", "variable"),
+        ("k", "function"),
+        ("x", "property"),
+        ("v", "property"),
+    ];
+    let want: Vec<(String, String)> = want.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect();
+    assert_eq!(got, want);
+    assert_eq!(declared, ["dt", "k", "P"]);
+    shut(c);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn quick_fix_replaces_a_misspelt_name_with_the_suggestion() {
+    let dir = scratch("fix");
+    let uri = uri_of(&dir.join("cart.hnn"));
+    let text = "import std.vehicles\nnetwork k = \"nets/k.json\"\n\
+                planner P for DoubleIntegrator { every 0.1 s; a = k(x, vv) }\n";
+    let mut c = Client::start();
+    c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
+    c.notify("initialized", json!({}));
+    c.open(&uri, text);
+    let diags = c.diagnostics(&uri);
+    assert_eq!(diags.len(), 1, "{diags:?}");
+    let r = c.request(
+        "textDocument/codeAction",
+        json!({"textDocument": {"uri": uri}, "range": diags[0]["range"], "context": {"diagnostics": diags}}),
+    );
+    let actions = r["result"].as_array().cloned().unwrap_or_default();
+    assert_eq!(actions.len(), 1, "{r}");
+    assert_eq!(actions[0]["kind"], "quickfix");
+    let edits = actions[0]["edit"]["changes"][uri.as_str()].as_array().cloned().unwrap_or_default();
+    assert_eq!(edits.len(), 1, "{r}");
+    assert_eq!(edits[0]["range"], diags[0]["range"]);
+    let fixed = apply(text, &edits);
+    assert!(fixed.contains("a = k(x, v) }"), "{fixed}");
+    c.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 2}, "contentChanges": [{"text": fixed}]}),
+    );
+    assert!(c.diagnostics(&uri).is_empty());
+    // Elsewhere in the file there is nothing to fix.
+    let r = c.request(
+        "textDocument/codeAction",
+        json!({"textDocument": {"uri": uri}, "range": {"start": {"line": 0, "character": 0}, "end": {"line": 0, "character": 3}},
+               "context": {"diagnostics": []}}),
+    );
+    assert_eq!(r["result"], json!([]), "{r}");
+    shut(c);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rename_changes_the_declaration_and_its_uses_in_every_open_file() {
+    let dir = scratch("rename");
+    let (a_path, b_path) = (dir.join("gains.hnn"), dir.join("cart.hnn"));
+    let (a_uri, b_uri) = (uri_of(&a_path), uri_of(&b_path));
+    let a = "const gain = 2\nconst twice = 2 * gain\n";
+    let b = "import std.vehicles\nimport \"gains.hnn\"\nnetwork k = \"nets/k.json\"\n\
+             planner P for DoubleIntegrator { every 0.1 s; a = gain * twice * k(x, v) }\n";
+    let mut c = opened(&a_uri, a);
+    c.open(&b_uri, b);
+    assert!(c.diagnostics(&b_uri).is_empty());
+
+    let at_decl = json!({"textDocument": {"uri": a_uri}, "position": {"line": 0, "character": 7}});
+    let prep = c.request("textDocument/prepareRename", at_decl.clone());
+    assert_eq!(prep["result"]["placeholder"], "gain", "{prep}");
+
+    // From the declaration, and from a use in the importing file: the same edits.
+    let at_use = json!({"textDocument": {"uri": b_uri}, "position": {"line": 3, "character": 52}});
+    for at in [at_decl, at_use] {
+        let mut params = at.clone();
+        params["newName"] = json!("k_p");
+        let r = c.request("textDocument/rename", params);
+        let changes = &r["result"]["changes"];
+        let edits = |u: &str| changes[u].as_array().cloned().unwrap_or_default();
+        assert_eq!(changes.as_object().map_or(0, |o| o.len()), 2, "{r}");
+        assert_eq!(apply(a, &edits(&a_uri)), "const k_p = 2\nconst twice = 2 * k_p\n", "{r}");
+        assert_eq!(apply(b, &edits(&b_uri)), b.replace("gain *", "k_p *"), "{r}");
+    }
+
+    // Not a name, and not a declaration of this workspace: refused.
+    let mut bad = json!({"textDocument": {"uri": a_uri}, "position": {"line": 0, "character": 7}});
+    bad["newName"] = json!("then");
+    assert!(c.request("textDocument/rename", bad)["error"].is_object());
+    let std_decl = json!({"textDocument": {"uri": b_uri}, "position": {"line": 3, "character": 16}});
+    assert!(c.request("textDocument/prepareRename", std_decl)["error"].is_object());
     shut(c);
     let _ = std::fs::remove_dir_all(&dir);
 }
