@@ -347,7 +347,8 @@ impl Server<'_> {
         let Some((_, key)) = self.rename_target(&p.text_document_position)? else { return Ok(None) };
         let analyses: Vec<&(Checked, Index)> = self.docs.values().filter_map(|d| d.analysis.as_ref()).collect();
         let mut done: HashSet<String> = HashSet::new();
-        let mut changes: HashMap<Uri, Vec<TextEdit>> = HashMap::new();
+        // A list, not a map: `Uri` has interior mutability (clippy: mutable_key_type).
+        let mut changes: Vec<(Uri, Vec<TextEdit>)> = Vec::new();
         for roots in [true, false] {
             for (checked, index) in &analyses {
                 for file in checked.sources.ids() {
@@ -359,12 +360,15 @@ impl Server<'_> {
                     let ranges = rename::places(checked, index, &key, file);
                     if let (false, Some(uri)) = (ranges.is_empty(), self.uri_of(name)) {
                         let edits = ranges.into_iter().map(|range| TextEdit { range, new_text: new.to_string() });
-                        changes.entry(uri).or_default().extend(edits);
+                        match changes.iter_mut().find(|(u, _)| *u == uri) {
+                            Some((_, all)) => all.extend(edits),
+                            None => changes.push((uri, edits.collect())),
+                        }
                     }
                 }
             }
         }
-        Ok(Some(WorkspaceEdit { changes: Some(changes), ..WorkspaceEdit::default() }))
+        Ok(Some(WorkspaceEdit { changes: Some(changes.into_iter().collect()), ..WorkspaceEdit::default() }))
     }
 
     /// The URI of a file: the client's own when the file is open.
