@@ -228,6 +228,29 @@ fn diagnostics_hover_definition_symbols_shutdown() {
         json!({"textDocument": {"uri": uri, "version": 3}, "contentChanges": [{"text": "system {{{{ ((( \u{0}"}]}),
     );
     assert!(!c.diagnostics(&uri).is_empty());
+    // ... nor does any request on it, anywhere (answers may be empty, never missing).
+    for (line, character) in [(0, 0), (0, 9), (0, 40), (99, 99)] {
+        let at = json!({"textDocument": {"uri": uri}, "position": {"line": line, "character": character}});
+        for method in ["textDocument/completion", "textDocument/prepareRename", "textDocument/hover"] {
+            let r = c.request(method, at.clone());
+            assert!(r.get("result").is_some() || r.get("error").is_some(), "{method}: {r}");
+        }
+        let mut rename = at.clone();
+        rename["newName"] = json!("y");
+        assert!(c.request("textDocument/rename", rename).get("id").is_some());
+        let range = json!({"start": at["position"], "end": at["position"]});
+        let r = c.request(
+            "textDocument/codeAction",
+            json!({"textDocument": {"uri": uri}, "range": range, "context": {"diagnostics": []}}),
+        );
+        assert!(r.get("result").is_some(), "{r}");
+    }
+    let r = c.request("textDocument/semanticTokens/full", json!({"textDocument": {"uri": uri}}));
+    assert!(r["result"]["data"].is_array(), "{r}");
+    // A request for a document that is not open, and one with bad parameters.
+    let r = c.request("textDocument/semanticTokens/full", json!({"textDocument": {"uri": "file:///nowhere.hnn"}}));
+    assert_eq!(r["result"], Value::Null, "{r}");
+    assert!(c.request("textDocument/completion", json!({"nonsense": 1}))["error"].is_object());
 
     let shutdown = c.request("shutdown", Value::Null);
     assert!(shutdown.get("error").is_none(), "{shutdown}");

@@ -328,6 +328,16 @@ mod tests {
     }
 
     #[test]
+    fn never_fails_at_any_offset() {
+        let text =
+            "import std.\nsystem S { state x: m/s^2 /* é😀 */ der x = if x > 0 then 1 else \"2\n}\nverify {{ ] ; ";
+        for offset in 0..=text.len() + 2 {
+            let _ = complete(text, offset, FileId(0), &Index::default(), Path::new("/nonexistent"));
+        }
+        let _ = super::super::tokens::tokens(text, FileId(0), &Index::default());
+    }
+
+    #[test]
     fn std_paths() {
         assert_eq!(std_prefix("import std."), Some(String::new()));
         assert_eq!(std_prefix("  import std.a."), Some("a".into()));
