@@ -176,6 +176,8 @@ fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArg
         builder = builder.num_threads(j);
     }
     let pool = builder.build().map_err(|e| format!("cannot start the worker threads: {e}"))?;
+    // Every block's mode names: one colour per mode name across the figures.
+    let modes: Vec<String> = blocks.iter().flat_map(|(_, b)| b.modes.iter().cloned()).collect();
     for (plan, block) in blocks {
         let name = format!("`{} on {}`", plan.planner, plan.scenario);
         let axes = report::plot::parse_axes(plan, args.axes.as_deref()).map_err(|e| format!("{name}: {e}"))?;
@@ -183,8 +185,8 @@ fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArg
         let lp = crate::sim::Loop::new(plan, &nets).map_err(|e| format!("{name}: cannot simulate: {}", e.0))?;
         let keep = PLOT_SAMPLES as usize;
         let stats = pool.install(|| crate::sim::sample_block(&lp, PLOT_SAMPLES, 0, keep));
-        let svg =
-            report::plot::svg_with(plan, block, &stats.kept, axes, args.panels).map_err(|e| format!("{name}: {e}"))?;
+        let svg = report::plot::svg_in_spec(plan, block, &stats.kept, axes, args.panels, &modes)
+            .map_err(|e| format!("{name}: {e}"))?;
         let path = plot_path(dir, plan);
         std::fs::write(&path, svg).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
     }

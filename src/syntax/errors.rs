@@ -175,8 +175,8 @@ fn members(rule: Rule) -> Option<String> {
 fn member_words(rule: Rule) -> Option<(&'static str, &'static [&'static str])> {
     use Rule::*;
     Some(match rule {
-        system => ("a system member", &["state", "input", "param", "der"]),
-        planner => ("a planner member", &["every", "behavior", "trigger", "mode"]),
+        system => ("a system member", &["state", "input", "param", "disturbance", "der"]),
+        planner => ("a planner member", &["every", "behavior", "trigger", "mode", "noise"]),
         scenario => ("a scenario member", &["initial", "at", "unsafe", "goal", "reach", "horizon", "window"]),
         verify => ("a verify option", &["expect", "method", "partition", "samples", "time limit", "every", "trigger"]),
         train => ("a train option", &["hidden", "output", "samples", "seed", "epochs"]),

@@ -77,6 +77,11 @@ pub const KEYWORD_WORDS: &[&str] = &[
     "seed",
     "epochs",
     "during",
+    "then",
+    "elseif",
+    "else",
+    "disturbance",
+    "noise",
 ];
 
 /// A parsed source file: every item that parsed, its doc comments, and what went wrong.
@@ -228,6 +233,19 @@ pub fn parse_text(file: FileId, text: &str) -> Module {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The did-you-mean list is every keyword of the grammar (its `k_*` rules), no more.
+    #[test]
+    fn keyword_words_are_the_grammars() {
+        let mut grammar: Vec<&str> = include_str!("../../grammar/hnn.pest")
+            .lines()
+            .filter_map(|l| l.trim_start().strip_prefix("k_")?.split_once("= @{ \"")?.1.split('"').next())
+            .collect();
+        let mut ours = KEYWORD_WORDS.to_vec();
+        grammar.sort_unstable();
+        ours.sort_unstable();
+        assert_eq!(ours, grammar);
+    }
 
     fn one_error(text: &str) -> Diagnostic {
         let m = parse_text(FileId(0), text);
