@@ -19,6 +19,7 @@ mod scenario;
 mod sets;
 mod system;
 pub mod units;
+mod blocks;
 mod verify;
 
 pub use files::{DiskFiles, Files, MemFiles};

@@ -663,6 +663,11 @@ pub enum Partition {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verify {
+    /// `verify NAME: ...`, if named.
+    pub name: Option<String>,
+    /// 1-based among the unnamed blocks of the same planner and scenario in the file
+    /// (`P on S #2`); 1 for named blocks.
+    pub index: usize,
     pub planner: usize,
     pub scenario: usize,
     pub expect: Option<Expectation>,

@@ -55,6 +55,7 @@ impl Checker<'_> {
     pub(super) fn check_verify(&mut self, at: At<ast::Verify>) {
         let v = at.item;
         let file = at.file;
+        let index = self.verify_index(at);
         let planner = self.resolve(file, &v.planner, "a planner", |g| match g {
             Global::Planner(i) => Some(*i),
             _ => None,
@@ -277,6 +278,8 @@ impl Checker<'_> {
             return;
         }
         self.model.verifies.push(Verify {
+            name: v.name.as_ref().map(|n| n.text.clone()),
+            index,
             planner: pi,
             scenario: si,
             expect: expectation,

@@ -97,8 +97,10 @@ codes! {
     DuplicateOption = "E0704", "option given twice";
     TrainMismatch = "E0705", "expert and target do not fit";
     NetworkMethodTwice = "E0706", "network given a method twice";
+    DuplicateVerifyName = "E0707", "verify block name defined twice";
     // Warnings
     UnusedUpdateTrigger = "W0001", "`trigger on update` in a scenario without updates";
     UnusedItem = "W0002", "item declared but never used";
     MethodForUncalled = "W0003", "method given for a network the planner does not call";
+    UnnamedDuplicate = "W0004", "unnamed verify blocks of the same planner and scenario";
 }

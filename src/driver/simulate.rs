@@ -27,7 +27,7 @@ pub struct SimulateArgs {
 /// The density figure of a block: `DIR/<planner>_on_<scenario>_density.svg` (the verify
 /// figure's name with `_density`).
 pub fn density_path(dir: &Path, plan: &ReachPlan) -> PathBuf {
-    dir.join(format!("{}_on_{}_density.svg", plan.planner, plan.scenario))
+    dir.join(format!("{}_density.svg", super::verify::file_stem(plan)))
 }
 
 fn fmt_point(v: &[f64]) -> String {

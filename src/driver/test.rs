@@ -92,7 +92,7 @@ pub fn test(paths: &[PathBuf], args: &VerifyArgs) -> ExitCode {
             }
             Ok(blocks) => {
                 for (plan, b) in blocks {
-                    let what = format!("{name}: {} on {}", b.planner, b.scenario);
+                    let what = format!("{name}: {}", crate::report::title(&plan));
                     let answer = crate::report::answer_text(&plan, &b);
                     let got = format!("{answer} in {:.2} s, {} cells", b.wall_s, b.stats.cells);
                     let expect = b.expect.clone().unwrap_or_default();

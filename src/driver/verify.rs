@@ -68,7 +68,7 @@ pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPla
     if args.plot.is_some() || args.axes.is_some() {
         for plan in &selected {
             report::plot::parse_axes(plan, args.axes.as_deref())
-                .map_err(|e| RunError::Message(format!("`{} on {}`: {e}", plan.planner, plan.scenario)))?;
+                .map_err(|e| RunError::Message(format!("`{}`: {e}", plan.label())))?;
         }
     }
     let mut builder = rayon::ThreadPoolBuilder::new();
@@ -79,7 +79,7 @@ pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPla
     let mut blocks = Vec::new();
     for plan in selected {
         let nets = crate::sim::load_networks(plan)
-            .map_err(|e| RunError::Message(format!("`{} on {}`: {e}", plan.planner, plan.scenario)))?;
+            .map_err(|e| RunError::Message(format!("`{}`: {e}", plan.label())))?;
         let progress = Progress::default();
         let t0 = Instant::now();
         let done = AtomicBool::new(false);
@@ -121,7 +121,7 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
     }
     print!("{}", report::table(&run));
     for (plan, b) in &run {
-        println!("{} on {}: {}: {}", b.planner, b.scenario, report::answer_text(plan, b), b.reason);
+        println!("{}: {}: {}", report::title(plan), report::answer_text(plan, b), b.reason);
         if let Some(c) = &b.counterexample {
             println!(
                 "  counterexample: initial {}, violates `{}` at t = {} s",
@@ -163,9 +163,19 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
     ExitCode::from(code)
 }
 
-/// The figure file of a block: `DIR/<planner>_on_<scenario>.svg`.
+/// The figure file of a block: `DIR/NAME.svg` for a named block, else
+/// `DIR/<planner>_on_<scenario>.svg` (`..._2.svg` for the second unnamed block of the pair).
 pub fn plot_path(dir: &Path, plan: &ReachPlan) -> PathBuf {
-    dir.join(format!("{}_on_{}.svg", plan.planner, plan.scenario))
+    dir.join(format!("{}.svg", file_stem(plan)))
+}
+
+/// The block's name for file names: its name, or `<planner>_on_<scenario>[_k]`.
+pub fn file_stem(plan: &ReachPlan) -> String {
+    match (&plan.name, plan.index) {
+        (Some(n), _) => n.clone(),
+        (None, 1) => format!("{}_on_{}", plan.planner, plan.scenario),
+        (None, k) => format!("{}_on_{}_{k}", plan.planner, plan.scenario),
+    }
 }
 
 /// Samples [`PLOT_SAMPLES`] trajectories of every block (seed 0) and writes its figure.
@@ -177,7 +187,7 @@ fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArg
     }
     let pool = builder.build().map_err(|e| format!("cannot start the worker threads: {e}"))?;
     for (plan, block) in blocks {
-        let name = format!("`{} on {}`", plan.planner, plan.scenario);
+        let name = format!("`{}`", plan.label());
         let axes = report::plot::parse_axes(plan, args.axes.as_deref()).map_err(|e| format!("{name}: {e}"))?;
         let nets = crate::sim::load_networks(plan).map_err(|e| format!("{name}: {e}"))?;
         let lp = crate::sim::Loop::new(plan, &nets).map_err(|e| format!("{name}: cannot simulate: {}", e.0))?;

@@ -27,6 +27,13 @@ pub struct PlanFile {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReachPlan {
+    /// `verify NAME: ...` (absent when unnamed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// 1-based among the unnamed blocks of this planner and scenario (`P on S #2`); absent
+    /// when 1.
+    #[serde(default = "first_index", skip_serializing_if = "is_first_index")]
+    pub index: usize,
     pub planner: String,
     pub scenario: String,
     pub source: SourceRef,
@@ -190,7 +197,25 @@ impl WindowPlan {
     }
 }
 
+fn first_index() -> usize {
+    1
+}
+
+fn is_first_index(i: &usize) -> bool {
+    *i == 1
+}
+
 impl ReachPlan {
+    /// How the block is called: its name, else `P on S` (`P on S #2` for the second
+    /// unnamed block of that pair).
+    pub fn label(&self) -> String {
+        match (&self.name, self.index) {
+            (Some(n), _) => n.clone(),
+            (None, 1) => format!("{} on {}", self.planner, self.scenario),
+            (None, i) => format!("{} on {} #{i}", self.planner, self.scenario),
+        }
+    }
+
     /// [`Expr::map_leaves`] over every expression of the loop: the flow, the updates and
     /// the control law (sets are linear rows, not expressions).
     pub fn map_leaves(&mut self, f: &dyn Fn(&Expr) -> Option<Expr>) {
@@ -356,6 +381,8 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
             .collect(),
     };
     ReachPlan {
+        name: v.name.clone(),
+        index: v.index,
         planner: planner.name.clone(),
         scenario: scenario.name.clone(),
         source: source_ref(sources, v.origin),
@@ -382,7 +409,8 @@ fn plan_one(model: &Model, sources: &SourceMap, v: &crate::check::model::Verify)
     }
 }
 
-/// The blocks `only` selects (planner, scenario or `PLANNER on SCENARIO`; all without it),
+/// The blocks `only` selects (the block's name, `P on S #2`, a planner, a scenario or
+/// `PLANNER on SCENARIO`; all without it),
 /// or an error message listing the blocks.
 pub fn select<'a>(
     plans: &'a [ReachPlan],
@@ -392,13 +420,16 @@ pub fn select<'a>(
     let selected: Vec<&ReachPlan> = plans
         .iter()
         .filter(|p| {
-            only.is_none_or(|o| o == p.planner || o == p.scenario || o == format!("{} on {}", p.planner, p.scenario))
+            only.is_none_or(|o| {
+                let pair = format!("{} on {}", p.planner, p.scenario);
+                o == p.planner || o == p.scenario || o == pair || o == p.label()
+            })
         })
         .collect();
     if !selected.is_empty() || (only.is_none() && plans.is_empty()) {
         return Ok(selected);
     }
-    let names: Vec<String> = plans.iter().map(|p| format!("`{} on {}`", p.planner, p.scenario)).collect();
+    let names: Vec<String> = plans.iter().map(|p| format!("`{}`", p.label())).collect();
     Err(match only {
         Some(o) if !names.is_empty() => format!("no verify block matches `{o}`; the blocks are {}", names.join(", ")),
         _ => format!("`{}` has no verify block", spec.display()),

@@ -92,6 +92,10 @@ pub struct TuningReport {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BlockReport {
+    /// The block's name (`verify NAME: ...`), else `PLANNER on SCENARIO`, with ` #k` for
+    /// the k-th unnamed block of that pair ([`ReachPlan::label`]).
+    #[serde(default)]
+    pub name: String,
     pub planner: String,
     pub scenario: String,
     pub verdict: String,
@@ -200,6 +204,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let (verdict, reason) = answer::verdict(plan, r);
     let windows = r.windows.get(window).cloned().unwrap_or_default();
     BlockReport {
+        name: plan.label(),
         planner: plan.planner.clone(),
         scenario: plan.scenario.clone(),
         verdict: verdict.to_string(),
@@ -264,12 +269,20 @@ pub fn answer_text(plan: &ReachPlan, b: &BlockReport) -> String {
 }
 
 /// The text table: one row per block.
+/// How human text names a block: `P on S` (`P on S #2`), or `NAME (P on S)`.
+pub fn title(plan: &ReachPlan) -> String {
+    match &plan.name {
+        Some(n) => format!("{n} ({} on {})", plan.planner, plan.scenario),
+        None => plan.label(),
+    }
+}
+
 pub fn table(blocks: &[(ReachPlan, BlockReport)]) -> String {
     let rows: Vec<[String; 7]> = blocks
         .iter()
         .map(|(plan, b)| {
             [
-                format!("{} on {}", b.planner, b.scenario),
+                title(plan),
                 answer_text(plan, b),
                 b.expect.clone().unwrap_or_else(|| "-".into()),
                 match b.met {

@@ -394,6 +394,8 @@ pub enum ScenarioMember {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verify {
+    /// `verify NAME: ...`; `None` when the block is unnamed.
+    pub name: Option<Name>,
     pub planner: Name,
     pub scenario: Name,
     pub options: Vec<VerifyOption>,

@@ -112,7 +112,7 @@ fn label(expected: &[String]) -> String {
 fn describe(rule: Rule) -> Option<String> {
     use Rule::*;
     let s = match rule {
-        ident | reserved_name => "a name",
+        ident | reserved_name | verify_name => "a name",
         number | quantity => "a number",
         expr | paren | call | args => "an expression",
         string | string_body => "a file name in quotes",

@@ -251,13 +251,17 @@ impl Builder<'_> {
                 Item::Scenario(Scenario { name, system, members, span })
             }
             Rule::verify => {
+                let name = match k.next_if(Rule::verify_name) {
+                    Some(n) => Some(self.name(&mut Kids::of(n), span)?),
+                    None => None,
+                };
                 let planner = self.name(&mut k, span)?;
                 let scenario = self.name(&mut k, span)?;
                 let mut options = Vec::new();
                 while let Some(o) = k.next() {
                     options.push(self.verify_option(o)?);
                 }
-                Item::Verify(Verify { planner, scenario, options, span })
+                Item::Verify(Verify { name, planner, scenario, options, span })
             }
             Rule::train => {
                 let target = self.name(&mut k, span)?;
