@@ -1,7 +1,7 @@
 //! The `hnnc` command line: argument parsing and dispatch only; the work is in the library.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use hnnc::driver::{self, Format};
+use hnnc::driver::{self, Format, ProgressMode, TestFormat};
 use hnnc::report::plot::Panels;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,10 +28,28 @@ enum PanelsArg {
     Modes,
 }
 
+/// `--progress`: what `verify` shows while a block runs.
+#[derive(Clone, Copy, ValueEnum)]
+enum ProgressArg {
+    Auto,
+    Bar,
+    Plain,
+    None,
+}
+
+/// `hnnc test --format`.
+#[derive(Clone, Copy, ValueEnum)]
+enum TestFormatArg {
+    Human,
+    Junit,
+    Json,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse and check a spec; print its diagnostics (exit 2 on errors).
     Check {
+        /// The spec; `-` reads standard input (imports resolve from the working directory).
         spec: PathBuf,
         /// `human` (default) or `json` for tools.
         #[arg(long, value_enum, default_value = "human")]
@@ -39,8 +57,9 @@ enum Command {
     },
     /// Compile every verify block into a reachability plan (JSON).
     Plan {
+        /// The spec; `-` reads standard input.
         spec: PathBuf,
-        /// Write the plan here instead of standard output.
+        /// Write the plan here instead of standard output (`-`: standard output).
         #[arg(short = 'o', long = "output")]
         output: Option<PathBuf>,
         /// How diagnostics are printed.
@@ -49,20 +68,29 @@ enum Command {
     },
     /// Verify every verify block: SAFE, UNSAFE or UNKNOWN (exit 0, 1 or 3; 2 on errors).
     Verify {
-        spec: PathBuf,
-        /// Write the report (JSON, docs/report.md) here.
+        /// Spec files and folders (every .hnn inside, sorted); `-` reads standard input.
+        #[arg(required = true)]
+        specs: Vec<PathBuf>,
+        /// Write the report (JSON, docs/report.md) here; `-` for standard output.
         #[arg(long)]
         report: Option<PathBuf>,
-        /// Only the verify block whose planner, scenario or `PLANNER on SCENARIO` matches.
+        /// Only the verify blocks this names: a block's name, `PLANNER on SCENARIO`
+        /// (`... #2`), a planner or a scenario.
         #[arg(long)]
         only: Option<String>,
-        /// Worker threads (default: one per core); the answer does not depend on it.
+        /// Worker threads (default: one per core), shared by blocks of different specs
+        /// running in parallel; the answers do not depend on it.
         #[arg(long)]
         jobs: Option<usize>,
-        /// Seconds per block before the analysis stops with UNKNOWN (overrides `time limit`).
-        #[arg(long = "time-limit")]
-        time_limit: Option<f64>,
-        /// No progress bar.
+        /// Seconds per block before the analysis stops with UNKNOWN, or `none` (overrides
+        /// `time limit`; default 300).
+        #[arg(long = "time-limit", value_name = "S|none", value_parser = driver::parse_time_limit)]
+        time_limit: Option<driver::TimeLimit>,
+        /// `auto` (default): a bar on a terminal; `bar`; `plain`: a line every few
+        /// seconds on standard error; `none`.
+        #[arg(long, value_enum, default_value = "auto")]
+        progress: ProgressArg,
+        /// No progress display (`--progress none`).
         #[arg(long, short)]
         quiet: bool,
         /// Write one SVG figure per block, DIR/<planner>_on_<scenario>.svg.
@@ -84,12 +112,17 @@ enum Command {
     /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
     Test {
         paths: Vec<PathBuf>,
-        /// Worker threads per block (default: one per core).
+        /// Worker threads (default: one per core), shared by blocks of different specs
+        /// running in parallel; the answers do not depend on it.
         #[arg(long)]
         jobs: Option<usize>,
-        /// Seconds per block before it stops with UNKNOWN (overrides `time limit`).
-        #[arg(long = "time-limit")]
-        time_limit: Option<f64>,
+        /// Seconds per block before it stops with UNKNOWN, or `none` (overrides `time
+        /// limit`; default 300).
+        #[arg(long = "time-limit", value_name = "S|none", value_parser = driver::parse_time_limit)]
+        time_limit: Option<driver::TimeLimit>,
+        /// `human` (default): a line per block; `junit`: JUnit XML; `json`.
+        #[arg(long, value_enum, default_value = "human")]
+        format: TestFormatArg,
     },
     /// Fit the target planner's networks of every train item to its expert; write them.
     Train {
@@ -159,26 +192,38 @@ fn main() -> ExitCode {
         Command::Simulate { spec, samples, seed, only, out, plot, axes, replay } => {
             driver::simulate(&spec, &driver::SimulateArgs { samples, seed, only, out, plot, axes, replay })
         }
-        Command::Verify { spec, report, only, jobs, time_limit, quiet, plot, axes, panels, flowpipe_always } => {
+        Command::Verify { specs, report, only, jobs, time_limit, progress, quiet, plot, axes, panels, flowpipe_always } => {
             let panels = match panels {
                 PanelsArg::None => Panels::None,
                 PanelsArg::Modes => Panels::Modes,
+            };
+            let progress = match (quiet, progress) {
+                (true, _) | (_, ProgressArg::None) => ProgressMode::None,
+                (_, ProgressArg::Auto) => ProgressMode::Auto,
+                (_, ProgressArg::Bar) => ProgressMode::Bar,
+                (_, ProgressArg::Plain) => ProgressMode::Plain,
             };
             let args = driver::VerifyArgs {
                 report,
                 only,
                 jobs,
-                time_limit_s: time_limit,
-                quiet,
+                time_limit,
+                progress,
                 plot,
                 axes,
                 panels,
                 flowpipe_always,
             };
-            driver::verify(&spec, &args)
+            driver::verify(&specs, &args)
         }
-        Command::Test { paths, jobs, time_limit } => {
-            driver::test(&paths, &driver::VerifyArgs { jobs, time_limit_s: time_limit, ..Default::default() })
+        Command::Test { paths, jobs, time_limit, format } => {
+            let format = match format {
+                TestFormatArg::Human => TestFormat::Human,
+                TestFormatArg::Junit => TestFormat::Junit,
+                TestFormatArg::Json => TestFormat::Json,
+            };
+            let args = driver::VerifyArgs { jobs, time_limit, progress: ProgressMode::None, ..Default::default() };
+            driver::test(&paths, &args, format)
         }
         Command::Train { spec, seed } => hnnc::train::train_command(&spec, seed),
         Command::Lsp => driver::lsp(),

@@ -55,7 +55,7 @@ fn unknown_says_where_and_why() {
 #[test]
 fn the_time_limit_gives_unknown() {
     let plan = plans("tests/engine/nonlinear.hnn").remove(0);
-    let r = run(&plan, Options { time_limit_s: Some(1e-9), progress: None, flowpipe_always: false });
+    let r = run(&plan, Options { time_limit_s: Some(1e-9), progress: None, interrupt: None, flowpipe_always: false });
     assert_eq!(r.verdict, Verdict::Unknown, "{}", r.reason);
     assert_eq!(r.unknown.expect("location").why, Why::TimeLimit);
 }
@@ -73,6 +73,7 @@ fn the_report_reads_back() {
         format: "hnnc-report".into(),
         version: hnnc::report::REPORT_VERSION,
         spec: "cart".into(),
+        specs: vec!["cart".into()],
         results: vec![block],
     };
     let text = serde_json::to_string(&doc).expect("serialise");

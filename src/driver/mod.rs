@@ -1,7 +1,7 @@
 //! What each CLI command does, for `main.rs` to call: run the pipeline, print, and pick
 //! the exit code. Exit codes: 0 success, 2 the spec has errors (see `docs/cli.md`).
 
-use crate::check::{self, Checked, DiskFiles, Options};
+use crate::check::{Checked, DiskFiles};
 use crate::diag::{render_json, render_terminal};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -17,8 +17,9 @@ pub enum Format {
 /// Exit code: the spec has errors (or could not be read).
 pub const EXIT_SPEC_ERRORS: u8 = 2;
 
+/// Checks a spec; `-` reads it from standard input.
 fn run_check(spec: &Path) -> Checked {
-    check::check_file(spec, &DiskFiles, &Options::from_env())
+    stdio::check_spec(spec)
 }
 
 /// Prints the diagnostics: human ones on standard error; JSON on standard output, or on
@@ -68,7 +69,7 @@ pub fn check(spec: &Path, format: Format) -> ExitCode {
         ExitCode::from(EXIT_SPEC_ERRORS)
     } else {
         if format == Format::Human {
-            eprintln!("{}: ok", spec.display());
+            eprintln!("{}: ok", stdio::spec_name(spec));
         }
         ExitCode::SUCCESS
     }
@@ -84,7 +85,7 @@ pub fn plan(spec: &Path, out: Option<&Path>, format: Format) -> ExitCode {
     if checked.has_errors() {
         return ExitCode::from(EXIT_SPEC_ERRORS);
     }
-    let plan = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
+    let plan = crate::plan::build(&checked.model, &checked.sources, &stdio::spec_name(spec));
     let text = match serde_json::to_string_pretty(&plan) {
         Ok(t) => t,
         Err(e) => {
@@ -92,14 +93,9 @@ pub fn plan(spec: &Path, out: Option<&Path>, format: Format) -> ExitCode {
             return ExitCode::from(EXIT_SPEC_ERRORS);
         }
     };
-    match out {
-        None => println!("{text}"),
-        Some(path) => {
-            if let Err(e) = std::fs::write(path, text + "\n") {
-                eprintln!("error: cannot write `{}`: {e}", path.display());
-                return ExitCode::from(EXIT_SPEC_ERRORS);
-            }
-        }
+    if let Err(m) = stdio::write_document(out, &text) {
+        eprintln!("error: {m}");
+        return ExitCode::from(EXIT_SPEC_ERRORS);
     }
     ExitCode::SUCCESS
 }
@@ -183,9 +179,14 @@ pub fn lsp() -> ExitCode {
     }
 }
 
+mod interrupt;
+mod junit;
+mod progress;
 mod simulate;
+mod stdio;
 mod test;
 mod verify;
+pub use progress::ProgressMode;
 pub use simulate::{SimulateArgs, density_path, simulate};
-pub use test::test;
-pub use verify::{VerifyArgs, verify};
+pub use test::{TestFormat, test};
+pub use verify::{DEFAULT_TIME_LIMIT_S, TimeLimit, VerifyArgs, file_stem, parse_time_limit, plot_path, verify};

@@ -1,30 +1,55 @@
-//! `hnnc verify`: check, plan, run the engine on every selected block, print the table,
-//! write the report. Exit codes (architecture.md): 0 every block SAFE (a window query:
-//! its window found), 1 some block UNSAFE, 3 some block UNKNOWN (a window query: NO
-//! WINDOW) and none UNSAFE, 2 the spec has errors.
+//! `hnnc verify`: check, plan, run the engine on every selected block of every spec, print
+//! the table, write the report. Exit codes (architecture.md): 0 every block SAFE (a window
+//! query: its window found), 1 some block UNSAFE, 3 some block UNKNOWN (a window query: NO
+//! WINDOW; an interrupted block) and none UNSAFE, 2 a spec has errors.
 
-use super::{EXIT_SPEC_ERRORS, Format, print_diagnostics, run_check};
+use super::progress::{Display, ProgressMode};
+use super::stdio::{is_dash, spec_name, write_document};
+use super::{EXIT_SPEC_ERRORS, Format, interrupt, print_diagnostics};
 use crate::engine::{self, Progress, Verdict};
+use crate::nn::Network;
 use crate::plan::ReachPlan;
 use crate::report::{self, BlockReport, Report, num};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Exit code: some block is UNSAFE.
 pub const EXIT_UNSAFE: u8 = 1;
 /// Exit code: some block is UNKNOWN and none is UNSAFE.
 pub const EXIT_UNKNOWN: u8 = 3;
 
+/// Seconds per block when neither the block's `time limit` nor `--time-limit` says.
+pub const DEFAULT_TIME_LIMIT_S: f64 = 300.0;
+
+/// `--time-limit`: seconds per block, or `none`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeLimit {
+    Seconds(f64),
+    None,
+}
+
+/// Reads `--time-limit`: a positive number of seconds, or `none`.
+pub fn parse_time_limit(s: &str) -> Result<TimeLimit, String> {
+    if s == "none" {
+        return Ok(TimeLimit::None);
+    }
+    match s.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(TimeLimit::Seconds(t)),
+        _ => Err(format!("--time-limit takes a positive number of seconds or `none`, got {s}")),
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct VerifyArgs {
+    /// The report file; `-` is standard output (the human text then goes to standard error).
     pub report: Option<PathBuf>,
     pub only: Option<String>,
     pub jobs: Option<usize>,
-    pub time_limit_s: Option<f64>,
-    pub quiet: bool,
+    /// Overrides the block's `time limit` (default [`DEFAULT_TIME_LIMIT_S`]).
+    pub time_limit: Option<TimeLimit>,
+    pub progress: ProgressMode,
     /// Write one SVG figure per block into this folder (`docs/report.md`, "Plots").
     pub plot: Option<PathBuf>,
     /// The figure's axes, `X,Y` (states or `t`); default time and the first state.
@@ -46,97 +71,207 @@ pub(super) enum RunError {
     Message(String),
 }
 
-/// Checks `spec` and runs the blocks `args` selects, in source order.
-pub(super) fn run_blocks(spec: &Path, args: &VerifyArgs) -> Result<Vec<(ReachPlan, BlockReport)>, RunError> {
-    if let Some(t) = args.time_limit_s
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(RunError::Message(format!("--time-limit takes a positive number of seconds, got {t}")));
-    }
+/// A checked spec with the blocks to run and their networks.
+pub(super) struct Prepared {
+    /// As the output names it (`<stdin>` for `-`).
+    pub name: String,
+    pub blocks: Vec<(ReachPlan, Vec<Network>)>,
+    /// Why no block was selected (`--only` matched none here), when none was.
+    pub unmatched: Option<String>,
+}
+
+/// What a run produced for one spec, in source order.
+pub(super) type Ran = Vec<(ReachPlan, BlockReport)>;
+
+/// How human text names a block (the table's `block` column).
+pub fn display_name(plan: &ReachPlan) -> String {
+    report::title(plan)
+}
+
+/// Checks `spec` and selects the blocks `args` asks for; no block is run yet.
+pub(super) fn prepare(spec: &Path, args: &VerifyArgs) -> Result<Prepared, RunError> {
     if args.jobs == Some(0) {
         return Err(RunError::Message("--jobs takes a positive number of threads".into()));
     }
-    let checked = run_check(spec);
+    let checked = super::run_check(spec);
     if !checked.diagnostics.is_empty() {
         print_diagnostics(&checked, Format::Human, true);
     }
     if checked.has_errors() {
         return Err(RunError::Spec);
     }
-    let file = crate::plan::build(&checked.model, &checked.sources, &spec.display().to_string());
-    let selected = crate::plan::select(&file.plans, args.only.as_deref(), spec).map_err(RunError::Message)?;
-    if args.plot.is_some() || args.axes.is_some() {
-        for plan in &selected {
+    let name = spec_name(spec);
+    let file = crate::plan::build(&checked.model, &checked.sources, &name);
+    let (selected, unmatched) = match crate::plan::select(&file.plans, args.only.as_deref(), Path::new(&name)) {
+        Ok(s) => (s, None),
+        Err(m) => (Vec::new(), Some(m)),
+    };
+    let mut blocks = Vec::new();
+    for plan in selected {
+        if args.plot.is_some() || args.axes.is_some() {
             report::plot::parse_axes(plan, args.axes.as_deref())
                 .map_err(|e| RunError::Message(format!("`{}`: {e}", plan.label())))?;
         }
+        let nets =
+            crate::sim::load_networks(plan).map_err(|e| RunError::Message(format!("`{}`: {e}", plan.label())))?;
+        blocks.push((plan.clone(), nets));
     }
+    Ok(Prepared { name, blocks, unmatched })
+}
+
+/// The time limit a block runs with: `--time-limit`, else its `time limit`, else the
+/// default; `None` for no limit.
+fn limit_of(plan: &ReachPlan, args: &VerifyArgs) -> Option<f64> {
+    match args.time_limit {
+        Some(TimeLimit::Seconds(s)) => Some(s),
+        Some(TimeLimit::None) => None,
+        None => Some(plan.settings.time_limit_s.unwrap_or(DEFAULT_TIME_LIMIT_S)),
+    }
+}
+
+/// Runs one block, with its progress shown on `display`.
+fn run_block(plan: &ReachPlan, nets: &[Network], args: &VerifyArgs, display: &Display) -> BlockReport {
+    let progress = Progress::default();
+    let t0 = Instant::now();
+    let done = AtomicBool::new(false);
+    let result = std::thread::scope(|s| {
+        if display.shows() {
+            s.spawn(|| display.follow(plan, &progress, &done));
+        }
+        let opts = engine::Options {
+            // Infinite: no deadline, whatever the block says (`--time-limit none`).
+            time_limit_s: Some(limit_of(plan, args).unwrap_or(f64::INFINITY)),
+            progress: Some(&progress),
+            interrupt: Some(&interrupt::INTERRUPTED),
+            flowpipe_always: args.flowpipe_always,
+        };
+        let r = engine::verify(plan, nets, opts);
+        done.store(true, Ordering::Relaxed);
+        r
+    });
+    report::block(plan, &result, t0.elapsed().as_secs_f64())
+}
+
+/// The blocks of one spec in source order; after Ctrl-C the blocks not yet started are
+/// left out (the running one ends UNKNOWN, interrupted).
+fn run_spec(prep: &Prepared, args: &VerifyArgs, display: &Display) -> Ran {
+    let mut out = Vec::new();
+    for (plan, nets) in &prep.blocks {
+        if interrupt::interrupted() {
+            break;
+        }
+        out.push((plan.clone(), run_block(plan, nets, args, display)));
+    }
+    out
+}
+
+/// Runs every spec, blocks of different specs in parallel on `--jobs` threads (the engine
+/// shares the pool inside each block), and hands each spec's results to `done` in the
+/// order of `preps` as soon as it and every earlier one have finished. `None` entries
+/// (specs that could not be prepared) are handed on as `None`.
+pub(super) fn run_all(
+    preps: &[Option<Prepared>],
+    args: &VerifyArgs,
+    mut done: impl FnMut(usize, Option<Ran>),
+) -> Result<(), String> {
+    use rayon::prelude::*;
+    interrupt::install();
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = args.jobs {
         builder = builder.num_threads(j);
     }
-    let pool = builder.build().map_err(|e| RunError::Message(format!("cannot start the worker threads: {e}")))?;
-    let mut blocks = Vec::new();
-    for plan in selected {
-        let nets = crate::sim::load_networks(plan)
-            .map_err(|e| RunError::Message(format!("`{}`: {e}", plan.label())))?;
-        let progress = Progress::default();
-        let t0 = Instant::now();
-        let done = AtomicBool::new(false);
-        let result = std::thread::scope(|s| {
-            if !args.quiet && std::io::stderr().is_terminal() {
-                s.spawn(|| show_progress(plan, &progress, &done));
-            }
-            let opts = engine::Options {
-                time_limit_s: args.time_limit_s,
-                progress: Some(&progress),
-                flowpipe_always: args.flowpipe_always,
-            };
-            let r = pool.install(|| engine::verify(plan, &nets, opts));
-            done.store(true, Ordering::Relaxed);
-            r
+    let pool = builder.build().map_err(|e| format!("cannot start the worker threads: {e}"))?;
+    let display = Display::new(args.progress);
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Option<Ran>)>();
+    std::thread::scope(|s| {
+        let display = &display;
+        s.spawn(move || {
+            pool.install(|| {
+                preps.par_iter().enumerate().for_each_with(tx, |tx, (i, p)| {
+                    let _ = tx.send((i, p.as_ref().map(|p| run_spec(p, args, display))));
+                })
+            })
         });
-        blocks.push((plan.clone(), report::block(plan, &result, t0.elapsed().as_secs_f64())));
-    }
-    Ok(blocks)
+        // In order: a finished spec waits for the earlier ones.
+        let mut waiting: std::collections::BTreeMap<usize, Option<Ran>> = Default::default();
+        let mut next = 0;
+        for (i, r) in rx {
+            waiting.insert(i, r);
+            while let Some(r) = waiting.remove(&next) {
+                done(next, r);
+                next += 1;
+            }
+        }
+    });
+    Ok(())
 }
 
-pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
+/// The `.hnn` files of the path arguments: files as given, folders searched recursively
+/// (in name order); `-` is standard input.
+pub(super) fn spec_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    for p in paths {
+        if is_dash(p) {
+            files.push(p.clone());
+            continue;
+        }
+        if !p.exists() {
+            return Err(format!("`{}` does not exist", p.display()));
+        }
+        super::test::collect(p, 0, &mut files).map_err(|e| format!("cannot read `{}`: {e}", p.display()))?;
+    }
+    Ok(files)
+}
+
+pub fn verify(specs: &[PathBuf], args: &VerifyArgs) -> ExitCode {
     let fail = |msg: String| {
         eprintln!("error: {msg}");
         ExitCode::from(EXIT_SPEC_ERRORS)
     };
-    let run = match run_blocks(spec, args) {
-        Ok(b) => b,
-        Err(RunError::Spec) => return ExitCode::from(EXIT_SPEC_ERRORS),
-        Err(RunError::Message(m)) => return fail(m),
+    let files = match spec_files(specs) {
+        Ok(f) if f.is_empty() => return fail("no .hnn file in the paths given".into()),
+        Ok(f) => f,
+        Err(m) => return fail(m),
     };
+    let mut preps = Vec::new();
+    for f in &files {
+        match prepare(f, args) {
+            Ok(p) => preps.push(Some(p)),
+            Err(RunError::Spec) => return ExitCode::from(EXIT_SPEC_ERRORS),
+            Err(RunError::Message(m)) => return fail(m),
+        }
+    }
+    if preps.iter().flatten().all(|p| p.blocks.is_empty()) {
+        let why = match (&preps[..], args.only.as_deref()) {
+            ([Some(p)], _) => p.unmatched.clone().unwrap_or_else(|| format!("`{}` has no verify block", p.name)),
+            (_, Some(o)) => format!("no verify block of the specs matches `{o}`"),
+            (_, None) => "the specs have no verify block".into(),
+        };
+        return fail(why);
+    }
+    let mut run: Vec<(String, Ran)> = Vec::new();
+    let collected = run_all(&preps, args, |i, r| {
+        if let (Some(Some(p)), Some(r)) = (preps.get(i), r) {
+            run.push((p.name.clone(), r));
+        }
+    });
+    if let Err(m) = collected {
+        return fail(m);
+    }
     if let Some(dir) = &args.plot
-        && let Err(m) = write_plots(&run, dir, args)
+        && let Err(m) = write_plots(run.iter().flat_map(|(_, r)| r), dir, args)
     {
         return fail(m);
     }
-    if run.is_empty() {
-        return fail(format!("`{}` has no verify block", spec.display()));
+    // With the report on standard output, the human text goes to standard error.
+    let report_on_stdout = args.report.as_deref().is_some_and(is_dash);
+    let text = human_text(run.iter().flat_map(|(_, r)| r).collect());
+    if report_on_stdout {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
     }
-    print!("{}", report::table(&run));
-    for (plan, b) in &run {
-        println!("{}: {}: {}", report::title(plan), report::answer_text(plan, b), b.reason);
-        if let Some(c) = &b.counterexample {
-            println!(
-                "  counterexample: initial {}, violates `{}` at t = {} s",
-                num::values(&c.initial),
-                c.unsafe_set,
-                num::value(c.at)
-            );
-        }
-        if let Some(w) = &b.window {
-            // Certified windows print rounded inward: no more than the proof.
-            let list = if b.windows.is_empty() { "none certified".into() } else { num::inward_list(&b.windows) };
-            println!("  safe windows of `{w}`: {list}");
-        }
-    }
-    let blocks: Vec<BlockReport> = run.into_iter().map(|(_, r)| r).collect();
+    let blocks: Vec<&BlockReport> = run.iter().flat_map(|(_, r)| r.iter().map(|(_, b)| b)).collect();
     let any = |v: &str| blocks.iter().any(|b| b.verdict == v);
     let code = if any(&Verdict::Unsafe.to_string()) {
         EXIT_UNSAFE
@@ -146,21 +281,52 @@ pub fn verify(spec: &Path, args: &VerifyArgs) -> ExitCode {
         0
     };
     if let Some(path) = &args.report {
+        let specs: Vec<String> = preps.iter().flatten().map(|p| p.name.clone()).collect();
+        let results = run
+            .into_iter()
+            .flat_map(|(spec, r)| r.into_iter().map(move |(_, b)| BlockReport { spec: spec.clone(), ..b }))
+            .collect();
         let doc = Report {
             format: "hnnc-report".into(),
             version: report::REPORT_VERSION,
-            spec: spec.display().to_string(),
-            results: blocks,
+            spec: specs.first().cloned().unwrap_or_default(),
+            specs,
+            results,
         };
         let text = match serde_json::to_string_pretty(&doc) {
             Ok(t) => t,
             Err(e) => return fail(format!("cannot serialise the report: {e}")),
         };
-        if let Err(e) = std::fs::write(path, text + "\n") {
-            return fail(format!("cannot write `{}`: {e}", path.display()));
+        if let Err(m) = write_document(Some(path), &text) {
+            return fail(m);
         }
     }
     ExitCode::from(code)
+}
+
+/// The table, then per block its answer and reason, counterexample and windows.
+fn human_text(run: Vec<&(ReachPlan, BlockReport)>) -> String {
+    use std::fmt::Write as _;
+    let owned: Vec<(ReachPlan, BlockReport)> = run.iter().map(|r| (*r).clone()).collect();
+    let mut out = report::table(&owned);
+    for (plan, b) in run {
+        let _ = writeln!(out, "{}: {}: {}", report::title(plan), report::answer_text(plan, b), b.reason);
+        if let Some(c) = &b.counterexample {
+            let _ = writeln!(
+                out,
+                "  counterexample: initial {}, violates `{}` at t = {} s",
+                num::values(&c.initial),
+                c.unsafe_set,
+                num::value(c.at)
+            );
+        }
+        if let Some(w) = &b.window {
+            // Certified windows print rounded inward: no more than the proof.
+            let list = if b.windows.is_empty() { "none certified".into() } else { num::inward_list(&b.windows) };
+            let _ = writeln!(out, "  safe windows of `{w}`: {list}");
+        }
+    }
+    out
 }
 
 /// The figure file of a block: `DIR/NAME.svg` for a named block, else
@@ -179,7 +345,11 @@ pub fn file_stem(plan: &ReachPlan) -> String {
 }
 
 /// Samples [`PLOT_SAMPLES`] trajectories of every block (seed 0) and writes its figure.
-fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArgs) -> Result<(), String> {
+fn write_plots<'a>(
+    blocks: impl Iterator<Item = &'a (ReachPlan, BlockReport)>,
+    dir: &Path,
+    args: &VerifyArgs,
+) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = args.jobs {
@@ -199,30 +369,4 @@ fn write_plots(blocks: &[(ReachPlan, BlockReport)], dir: &Path, args: &VerifyArg
         std::fs::write(&path, svg).map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
     }
     Ok(())
-}
-
-/// A progress bar on standard error, shown once a block runs for more than a second.
-fn show_progress(plan: &ReachPlan, p: &Progress, done: &AtomicBool) {
-    let start = Instant::now();
-    let mut bar: Option<indicatif::ProgressBar> = None;
-    while !done.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(50));
-        if bar.is_none() && start.elapsed() > Duration::from_secs(1) {
-            let b = indicatif::ProgressBar::new(plan.setup.horizon_steps as u64);
-            if let Ok(style) =
-                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})")
-            {
-                b.set_style(style.progress_chars("=> "));
-            }
-            b.set_prefix(format!("{} on {}", plan.planner, plan.scenario));
-            bar = Some(b);
-        }
-        if let Some(b) = &bar {
-            b.set_position(p.step.load(Ordering::Relaxed) as u64);
-            b.set_message(format!("{} cells", p.cells.load(Ordering::Relaxed)));
-        }
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
 }

@@ -30,7 +30,7 @@ use crate::numeric::show as num;
 use crate::sim::{Budget, Counterexample, Loop, Proof, Search, falsify_loop};
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::time::Instant;
 
 /// Default falsification samples before the analysis (`samples` in a verify block) ...
@@ -65,6 +65,8 @@ pub enum Why {
     Unsupported(String),
     /// The time limit was reached.
     TimeLimit,
+    /// The run was interrupted ([`Options::interrupt`], Ctrl-C).
+    Interrupted,
     /// A limit of the analysis was reached (cells, branches).
     Budget(String),
 }
@@ -72,7 +74,7 @@ pub enum Why {
 impl Why {
     /// Whether a smaller cell may succeed.
     pub fn splits(&self) -> bool {
-        !matches!(self, Why::Unsupported(_) | Why::TimeLimit | Why::Budget(_))
+        !matches!(self, Why::Unsupported(_) | Why::TimeLimit | Why::Interrupted | Why::Budget(_))
     }
 }
 
@@ -103,6 +105,7 @@ impl fmt::Display for Why {
             Why::Expression(e) => write!(f, "an expression could not be modelled: {e}"),
             Why::Unsupported(e) => write!(f, "not supported by the engine: {e}"),
             Why::TimeLimit => write!(f, "the time limit was reached"),
+            Why::Interrupted => write!(f, "interrupted"),
             Why::Budget(e) => write!(f, "a limit of the analysis was reached: {e}"),
         }
     }
@@ -134,8 +137,13 @@ pub struct Stats {
 /// Live counters for a progress display (read from another thread).
 #[derive(Debug, Default)]
 pub struct Progress {
+    /// Cell runs finished (every retry after a split counts).
     pub cells: AtomicUsize,
+    /// The furthest control step a finished cell run reached (or failed at).
     pub step: AtomicUsize,
+    /// Cells of the current wave still running, and of the next waves already queued.
+    pub pending: AtomicUsize,
+    pub splits: AtomicUsize,
 }
 
 /// Options of one run.
@@ -144,6 +152,9 @@ pub struct Options<'a> {
     /// Wall-clock limit (overrides the block's `time limit`).
     pub time_limit_s: Option<f64>,
     pub progress: Option<&'a Progress>,
+    /// Set from another thread (Ctrl-C): the run stops as at the time limit, and the
+    /// block is UNKNOWN with [`Why::Interrupted`].
+    pub interrupt: Option<&'a AtomicBool>,
     /// After a counterexample, compute the reach sets anyway (to the horizon or the time
     /// limit) so the report holds the over-approximation next to it; the counterexample
     /// still decides (`--flowpipe-always`, [`flowpipe_through`]).
@@ -219,6 +230,8 @@ pub struct Ctx<'a> {
     pub order: u32,
     pub deadline: Option<Instant>,
     pub progress: Option<&'a Progress>,
+    /// [`Options::interrupt`].
+    pub interrupt: Option<&'a AtomicBool>,
 }
 
 impl Ctx<'_> {
@@ -232,8 +245,13 @@ impl Ctx<'_> {
         self.step_time(k).hull(self.step_time(k + 1))
     }
 
+    /// The deadline passed, or the run was interrupted (which [`verify`] tells apart).
     pub fn out_of_time(&self) -> bool {
-        self.deadline.is_some_and(|d| Instant::now() >= d)
+        self.interrupted() || self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+
+    pub fn interrupted(&self) -> bool {
+        self.interrupt.is_some_and(|i| i.load(std::sync::atomic::Ordering::Relaxed))
     }
 }
 
@@ -393,6 +411,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         order: DEFAULT_ORDER,
         deadline,
         progress: opts.progress,
+        interrupt: opts.interrupt,
     };
     // A candidate counts only once the validated replay proves it, from a start inside
     // the initial set (`start_box`).
@@ -469,7 +488,11 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         settle(&mut result, c, "found from the initial states of a cell whose enclosure kept meeting it");
         return result;
     }
-    if let Some(stuck) = run.stuck {
+    if let Some(mut stuck) = run.stuck {
+        // An interrupt stops cells as the deadline does: say which it was.
+        if ctx.interrupted() && stuck.failure.why == Why::TimeLimit {
+            stuck.failure.why = Why::Interrupted;
+        }
         let f = &stuck.failure;
         let stopped = stopped_words(&stuck, run.stats);
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
@@ -481,8 +504,11 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             }
         }
         let branch = branch_names(plan, &f.branch);
-        result.reason =
-            format!("{} (step {}, branch [{}]); refinement stopped: {stopped}", f.why, f.step, branch.join(", "));
+        result.reason = if f.why == Why::Interrupted {
+            format!("interrupted (step {}, branch [{}])", f.step, branch.join(", "))
+        } else {
+            format!("{} (step {}, branch [{}]); refinement stopped: {stopped}", f.why, f.step, branch.join(", "))
+        };
         // Parameters that refinement split are named: their ranges, not only the initial
         // set, are what a user would narrow.
         for (q, b) in plan.system.params.iter().zip(stuck.cell.bounds.iter().skip(ns)) {
@@ -575,6 +601,7 @@ fn entries(ctx: &Ctx<'_>, boxes: &BTreeMap<(Vec<usize>, usize), Vec<Interval>>, 
 fn stopped_words(stuck: &partition::Stuck, stats: Stats) -> String {
     match &stuck.failure.why {
         Why::TimeLimit => "the time limit was reached".to_string(),
+        Why::Interrupted => "interrupted".to_string(),
         Why::Unsupported(_) => "refinement cannot help".to_string(),
         Why::Budget(e) => e.clone(),
         _ if stuck.cell.depth >= MAX_DEPTH => format!("the cell was bisected {MAX_DEPTH} times (minimum width)"),

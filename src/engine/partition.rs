@@ -150,13 +150,30 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
         let mut fed: Vec<(usize, Vec<usize>)> = Vec::new();
         let mut shortest = round.steps;
         while !wave.is_empty() {
-            let results: Vec<_> = wave.par_iter().map(|c| reach(ctx, c)).collect();
-            out.stats.cells += wave.len();
-            round.cells += wave.len();
             if let Some(p) = ctx.progress {
-                p.cells.fetch_add(wave.len(), Ordering::Relaxed);
+                p.pending.store(wave.len(), Ordering::Relaxed);
                 p.step.fetch_max(step, Ordering::Relaxed);
             }
+            // Counted per cell as it finishes, for the display only (the results are
+            // collected in order, whatever the threads).
+            let results: Vec<_> = wave
+                .par_iter()
+                .map(|c| {
+                    let r = reach(ctx, c);
+                    if let Some(p) = ctx.progress {
+                        let reached = match &r {
+                            Ok(_) => (c.step + c.steps).min(horizon),
+                            Err(f) => f.step,
+                        };
+                        p.step.fetch_max(reached, Ordering::Relaxed);
+                        p.cells.fetch_add(1, Ordering::Relaxed);
+                        p.pending.fetch_sub(1, Ordering::Relaxed);
+                    }
+                    r
+                })
+                .collect();
+            out.stats.cells += wave.len();
+            round.cells += wave.len();
             let mut next = Vec::new();
             for (cell, result) in wave.into_iter().zip(results) {
                 match result {
@@ -227,6 +244,9 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         }
                     }
                 }
+            }
+            if let Some(p) = ctx.progress {
+                p.splits.store(out.stats.splits, Ordering::Relaxed);
             }
             wave = next;
         }

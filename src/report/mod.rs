@@ -21,7 +21,11 @@ pub const REPORT_VERSION: u32 = 1;
 pub struct Report {
     pub format: String,
     pub version: u32,
+    /// The first of `specs` (the one spec of a single-spec run).
     pub spec: String,
+    /// Every spec run, in order (`hnnc verify a.hnn b.hnn`; `<stdin>` for `-`).
+    #[serde(default)]
+    pub specs: Vec<String>,
     pub results: Vec<BlockReport>,
 }
 
@@ -96,6 +100,9 @@ pub struct BlockReport {
     /// the k-th unnamed block of that pair ([`ReachPlan::label`]).
     #[serde(default)]
     pub name: String,
+    /// The spec the block is in (as the top level's `specs` names it).
+    #[serde(default)]
+    pub spec: String,
     pub planner: String,
     pub scenario: String,
     pub verdict: String,
@@ -205,6 +212,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let windows = r.windows.get(window).cloned().unwrap_or_default();
     BlockReport {
         name: plan.label(),
+        spec: plan.source.file.clone(),
         planner: plan.planner.clone(),
         scenario: plan.scenario.clone(),
         verdict: verdict.to_string(),
