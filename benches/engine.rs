@@ -69,7 +69,11 @@ fn specs() -> Vec<(String, Blocks)> {
 /// One run: the result and its wall time in seconds.
 fn run(plan: &ReachPlan, nets: &[Network]) -> (BlockResult, f64) {
     let t0 = Instant::now();
-    let r = engine::verify(plan, nets, Options { time_limit_s: None, progress: None, interrupt: None, flowpipe_always: false });
+    let r = engine::verify(
+        plan,
+        nets,
+        Options { time_limit_s: None, progress: None, interrupt: None, flowpipe_always: false },
+    );
     (r, t0.elapsed().as_secs_f64())
 }
 

@@ -192,7 +192,19 @@ fn main() -> ExitCode {
         Command::Simulate { spec, samples, seed, only, out, plot, axes, replay } => {
             driver::simulate(&spec, &driver::SimulateArgs { samples, seed, only, out, plot, axes, replay })
         }
-        Command::Verify { specs, report, only, jobs, time_limit, progress, quiet, plot, axes, panels, flowpipe_always } => {
+        Command::Verify {
+            specs,
+            report,
+            only,
+            jobs,
+            time_limit,
+            progress,
+            quiet,
+            plot,
+            axes,
+            panels,
+            flowpipe_always,
+        } => {
             let panels = match panels {
                 PanelsArg::None => Panels::None,
                 PanelsArg::Modes => Panels::Modes,
@@ -203,17 +215,8 @@ fn main() -> ExitCode {
                 (_, ProgressArg::Bar) => ProgressMode::Bar,
                 (_, ProgressArg::Plain) => ProgressMode::Plain,
             };
-            let args = driver::VerifyArgs {
-                report,
-                only,
-                jobs,
-                time_limit,
-                progress,
-                plot,
-                axes,
-                panels,
-                flowpipe_always,
-            };
+            let args =
+                driver::VerifyArgs { report, only, jobs, time_limit, progress, plot, axes, panels, flowpipe_always };
             driver::verify(&specs, &args)
         }
         Command::Test { paths, jobs, time_limit, format } => {

@@ -303,3 +303,168 @@ fn a_closed_standard_output_ends_quietly() {
         assert!(matches!(out.status.code(), Some(141) | Some(0)), "{:?} {err}", out.status);
     }
 }
+
+/// Runs hnnc in `dir` with `stdin` as its standard input.
+fn hnnc_stdin(args: &[&str], dir: &std::path::Path, stdin: &str) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hnnc"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run hnnc");
+    child.stdin.take().expect("stdin").write_all(stdin.as_bytes()).expect("write stdin");
+    child.wait_with_output().expect("wait")
+}
+
+#[test]
+fn report_dash_is_json_on_standard_output() {
+    let out = hnnc(&["verify", "specs/examples/cart.hnn", "--report", "-", "-q"], &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is one JSON document");
+    assert_eq!(doc["format"], "hnnc-report");
+    assert_eq!(doc["results"][0]["name"], "Feedback on Approach");
+    assert_eq!(doc["specs"][0], "specs/examples/cart.hnn");
+    // The human table moved to standard error.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("SAFE"));
+}
+
+#[test]
+fn dash_reads_the_spec_from_standard_input() {
+    let dir = common::root().join("specs/examples");
+    let cart = std::fs::read_to_string(dir.join("cart.hnn")).expect("cart");
+    // Imports and network files resolve from the working directory.
+    let out = hnnc_stdin(&["check", "-"], &dir, &cart);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("<stdin>: ok"));
+    let out = hnnc_stdin(&["plan", "-", "-o", "-"], &dir, &cart);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan: serde_json::Value = serde_json::from_slice(&out.stdout).expect("plan JSON");
+    assert_eq!(plan["spec"], "<stdin>");
+    let out = hnnc_stdin(&["check", "-"], &dir, "system S { state x; der x = y }\n");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("<stdin>:1:"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// A block that runs for minutes: fine fixed partition, interval arithmetic, long horizon.
+const LONG_BLOCK: &str = "import std.vehicles
+network feedback = \"nets/saturated_feedback.json\"
+planner Feedback for DoubleIntegrator {
+    every 0.1 s
+    a = feedback(x, v)
+}
+scenario Long for DoubleIntegrator {
+    initial { x in [0.9, 1.1]; v in [-0.1, 0.1] }
+    unsafe overshoot { x <= -0.5 }
+    horizon 1000 s
+}
+verify long: Feedback on Long { expect safe; method interval; partition 0.01 }
+";
+
+#[test]
+fn ctrl_c_writes_the_report_with_the_block_interrupted() {
+    use std::io::{BufRead, Write};
+    let dir = temp_dir("interrupt");
+    let report = dir.join("r.json");
+    let spec = LONG_BLOCK;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hnnc"))
+        .args(["verify", "-", "--progress", "plain", "--report"])
+        .arg(&report)
+        .current_dir(common::root().join("specs/examples"))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run hnnc");
+    child.stdin.take().expect("stdin").write_all(spec.as_bytes()).expect("write stdin");
+    // The first progress line means the block is running (and the handler installed).
+    let mut err = std::io::BufReader::new(child.stderr.take().expect("stderr"));
+    let mut line = String::new();
+    while err.read_line(&mut line).expect("read stderr") > 0 && !line.contains("progress: long") {
+        line.clear();
+    }
+    assert!(line.contains("progress: long"), "no progress line: {line}");
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stdout));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report written")).expect("valid JSON");
+    let block = &doc["results"][0];
+    assert_eq!(block["name"], "long");
+    assert_eq!(block["verdict"], "unknown");
+    assert!(block["reason"].as_str().is_some_and(|r| r.starts_with("interrupted")), "{block}");
+    assert_eq!(block["unknown"]["why"], "interrupted");
+    assert_eq!(block["unknown"]["stopped"], "interrupted");
+}
+
+#[test]
+fn jobs_do_not_change_the_answers_of_several_specs() {
+    let specs = ["tests/engine/nonlinear.hnn", "tests/engine/hier_gap.hnn", "tests/engine/refined_unsafe.hnn"];
+    let run = |jobs: &str| {
+        let mut args = vec!["verify"];
+        args.extend(specs);
+        args.extend(["--jobs", jobs, "--report", "-", "-q"]);
+        let out = hnnc(&args, &[]);
+        assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+        let mut doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("report");
+        for r in doc["results"].as_array_mut().expect("results") {
+            r["wall_s"] = serde_json::Value::Null;
+        }
+        doc
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert_eq!(one["specs"].as_array().map(Vec::len), Some(3));
+    let names: Vec<&str> =
+        one["results"].as_array().expect("results").iter().filter_map(|r| r["spec"].as_str()).collect();
+    assert_eq!(names.first(), Some(&specs[0]), "in argument order: {names:?}");
+    assert_eq!(one, two);
+}
+
+#[test]
+fn named_blocks_select_and_name_figures() {
+    let dir = temp_dir("named");
+    let cart = std::fs::read_to_string(common::root().join("specs/examples/cart.hnn")).expect("cart");
+    let spec = cart.replace(
+        "verify Feedback on Approach { expect safe }",
+        "verify fine: Feedback on Approach { expect safe }\n\
+         verify Feedback on Approach { expect safe }\n\
+         verify Feedback on Approach { samples 500 }",
+    );
+    let plots = dir.join("plots");
+    let report = dir.join("r.json");
+    let run = |only: &str| {
+        let args = ["verify", "-", "--only", only, "-q", "--plot", plots.to_str().expect("path"), "--report"];
+        let mut args: Vec<&str> = args.to_vec();
+        args.push(report.to_str().expect("path"));
+        hnnc_stdin(&args, &common::root().join("specs/examples"), &spec)
+    };
+    let out = run("Feedback on Approach #2");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("W0004"));
+    assert!(plots.join("Feedback_on_Approach_2.svg").exists());
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(doc["results"].as_array().map(Vec::len), Some(1));
+    assert_eq!(doc["results"][0]["name"], "Feedback on Approach #2");
+    let out = run("fine");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(plots.join("fine.svg").exists());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("fine (Feedback on Approach)"));
+    // `P on S` still selects every block of the pair.
+    let out = run("Feedback on Approach");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(doc["results"].as_array().map(Vec::len), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn time_limit_none_is_accepted() {
+    let out = hnnc(&["verify", "specs/examples/cart.hnn", "--time-limit", "none", "-q"], &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = hnnc(&["verify", "specs/examples/cart.hnn", "--time-limit", "never"], &[]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`none`"));
+}

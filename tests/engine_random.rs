@@ -138,8 +138,11 @@ fn random_closed_loops_stay_inside_their_flowpipes() {
         assert_eq!(plan.setup.horizon_steps, c.steps, "case {k}");
         let nets = hnnc::sim::load_networks(&plan).unwrap();
         let t0 = std::time::Instant::now();
-        let res =
-            engine::verify(&plan, &nets, Options { time_limit_s: Some(5.0), progress: None, interrupt: None, flowpipe_always: false });
+        let res = engine::verify(
+            &plan,
+            &nets,
+            Options { time_limit_s: Some(5.0), progress: None, interrupt: None, flowpipe_always: false },
+        );
         eprintln!("case {k}: {} in {:.2} s, {} cells", res.verdict, t0.elapsed().as_secs_f64(), res.stats.cells);
         // No unsafe set: the answer is SAFE, or UNKNOWN when the enclosures blow up.
         assert_ne!(res.verdict, Verdict::Unsafe, "case {k}: {}", res.reason);

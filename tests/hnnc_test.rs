@@ -104,3 +104,51 @@ fn every_benchmark_spec_checks() {
     // unicycle, vertical_cas ship their networks.
     assert!(checked >= 9, "{checked} benchmark specs checked");
 }
+
+#[test]
+fn junit_and_json_formats() {
+    let dir = temp_dir("formats");
+    let cart = std::fs::read_to_string(root().join("specs/examples/cart.hnn")).expect("cart");
+    let nets = root().join("specs/examples/nets/saturated_feedback.json");
+    let cart = cart.replace("\"nets/saturated_feedback.json\"", &format!("{:?}", nets.display().to_string()));
+    let two = cart.replace(
+        "verify Feedback on Approach { expect safe }",
+        "verify right: Feedback on Approach { expect safe }\nverify wrong: Feedback on Approach { expect unsafe }\n\
+         verify loose: Feedback on Approach { samples 500 }",
+    );
+    std::fs::write(dir.join("a_two.hnn"), two).expect("write");
+    std::fs::write(dir.join("b_broken.hnn"), "system S { state x; der x = y }\n").expect("write");
+    let run = |format: &str| {
+        Command::new(env!("CARGO_BIN_EXE_hnnc"))
+            .args(["test", "--format", format])
+            .arg(&dir)
+            .current_dir(root())
+            .output()
+            .expect("run hnnc")
+    };
+    let o = run("junit");
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let xml = stdout(&o);
+    let doc = roxmltree::Document::parse(&xml).unwrap_or_else(|e| panic!("invalid XML: {e}\n{xml}"));
+    let top = doc.root_element();
+    assert_eq!(top.tag_name().name(), "testsuites");
+    let suites: Vec<_> = top.children().filter(|n| n.has_tag_name("testsuite")).collect();
+    assert_eq!(suites.len(), 2, "{xml}");
+    // One testcase per block with an `expect`; the unmet one has a failure.
+    let cases: Vec<_> = suites[0].children().filter(|n| n.has_tag_name("testcase")).collect();
+    let names: Vec<_> = cases.iter().filter_map(|c| c.attribute("name")).collect();
+    assert_eq!(names, ["right", "wrong"], "{xml}");
+    assert!(cases[0].children().all(|n| !n.has_tag_name("failure")));
+    let failure = cases[1].children().find(|n| n.has_tag_name("failure")).expect("failure");
+    assert!(failure.attribute("message").is_some_and(|m| m.contains("expected unsafe")), "{xml}");
+    assert_eq!(suites[0].attribute("failures"), Some("1"));
+    assert!(suites[1].descendants().any(|n| n.has_tag_name("failure")), "the broken spec fails: {xml}");
+    assert_eq!(top.attribute("failures"), Some("2"));
+
+    let o = run("json");
+    assert_eq!(o.status.code(), Some(1));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!((doc["passed"].as_u64(), doc["failed"].as_u64()), (Some(1), Some(2)), "{doc}");
+    assert_eq!(doc["files"][0]["blocks"][2]["status"], "skip");
+    assert_eq!(doc["files"][1]["status"], "fail");
+}

@@ -27,10 +27,13 @@ impl Checker<'_> {
                 let first = earlier.filter_map(|w| w.name.as_ref()).find(|n| n.text == name.text);
                 if let Some(first) = first {
                     self.push(
-                        Diagnostic::error(Code::DuplicateVerifyName, format!("verify block `{}` is defined twice", name.text))
-                            .at(at.file, name.span, "named again here")
-                            .also(at.file, first.span, "first named here")
-                            .hint("give each verify block its own name"),
+                        Diagnostic::error(
+                            Code::DuplicateVerifyName,
+                            format!("verify block `{}` is defined twice", name.text),
+                        )
+                        .at(at.file, name.span, "named again here")
+                        .also(at.file, first.span, "first named here")
+                        .hint("give each verify block its own name"),
                     );
                 }
                 1

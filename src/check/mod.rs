@@ -4,6 +4,7 @@
 //! in-memory files. Every item is checked even when others fail; one run reports every
 //! error, and the model holds what could be understood (partial results).
 
+mod blocks;
 pub mod bounds;
 pub mod exact;
 mod expr;
@@ -19,7 +20,6 @@ mod scenario;
 mod sets;
 mod system;
 pub mod units;
-mod blocks;
 mod verify;
 
 pub use files::{DiskFiles, Files, MemFiles};

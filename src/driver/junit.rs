@@ -57,17 +57,17 @@ pub(super) fn document(files: &[FileOutcome]) -> String {
             cases.len()
         );
         for b in cases {
-            let open = format!(
-                "    <testcase name=\"{}\" classname=\"{spec}\" time=\"{:.3}\"",
-                esc(&b.name),
-                b.wall_s
-            );
+            let open = format!("    <testcase name=\"{}\" classname=\"{spec}\" time=\"{:.3}\"", esc(&b.name), b.wall_s);
             if b.met == Some(false) {
                 let expect = b.expect.as_deref().unwrap_or_default();
                 let message = format!("expected {expect}, got {}", b.answer);
                 let _ = writeln!(x, "{open}>");
-                let _ =
-                    writeln!(x, "      <failure message=\"{}\" type=\"unmet\">{}</failure>", esc(&message), esc(&b.reason));
+                let _ = writeln!(
+                    x,
+                    "      <failure message=\"{}\" type=\"unmet\">{}</failure>",
+                    esc(&message),
+                    esc(&b.reason)
+                );
                 let _ = writeln!(x, "    </testcase>");
             } else {
                 let _ = writeln!(x, "{open}/>");

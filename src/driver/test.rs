@@ -172,7 +172,8 @@ pub fn test(paths: &[PathBuf], args: &VerifyArgs, format: TestFormat) -> ExitCod
     let mut preps: Vec<Option<Prepared>> = Vec::new();
     for file in &files {
         let spec = super::stdio::spec_name(file);
-        let stop = |status, m: String| Some(FileOutcome { spec: spec.clone(), status, message: Some(m), blocks: vec![] });
+        let stop =
+            |status, m: String| Some(FileOutcome { spec: spec.clone(), status, message: Some(m), blocks: vec![] });
         let (e, p) = match absent_data(file) {
             Some(folder) => (stop("skip", format!("its network files are in `{folder}`, which is not present")), None),
             None => match prepare(file, &args) {

@@ -211,7 +211,12 @@ fn verify_counted(
     let res = engine::verify(
         plan,
         nets,
-        engine::Options { time_limit_s: Some(cfg.time_limit_s), progress: None, interrupt: None, flowpipe_always: false },
+        engine::Options {
+            time_limit_s: Some(cfg.time_limit_s),
+            progress: None,
+            interrupt: None,
+            flowpipe_always: false,
+        },
     );
     out.engine_s += t0.elapsed().as_secs_f64();
     out.blocks += 1;
