@@ -1,6 +1,6 @@
 //! The `hnnc` command line: argument parsing and dispatch only; the work is in the library.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use hnnc::driver::{self, Format};
 use hnnc::report::plot::Panels;
 use std::path::PathBuf;
@@ -11,6 +11,21 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Colours in diagnostics and progress bars: `auto` (on a terminal, unless NO_COLOR
+    /// is set), `always` or `never`.
+    #[arg(long, global = true, value_enum, default_value = "auto", value_name = "WHEN")]
+    color: ColorArg,
+    /// A folder of your own modules: `import "FILE"` looks there when FILE is not beside
+    /// the importing file (repeatable; searched in order, before HNNC_PATH).
+    #[arg(long = "lib-path", global = true, value_name = "DIR")]
+    lib_path: Vec<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ColorArg {
+    Auto,
+    Always,
+    Never,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -142,6 +157,12 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         eval: Option<String>,
     },
+    /// Print a shell completion script (e.g. `hnnc completions bash > /etc/bash_completion.d/hnnc`).
+    Completions { shell: clap_complete::Shell },
+    /// Print the man page (roff), e.g. `hnnc man > hnnc.1`.
+    Man,
+    /// Explain a diagnostic code, e.g. `hnnc explain E0101`.
+    Explain { code: String },
 }
 
 fn format(f: FormatArg) -> Format {
@@ -153,7 +174,14 @@ fn format(f: FormatArg) -> Format {
 
 fn main() -> ExitCode {
     driver::quiet_on_closed_output();
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    let colour = match cli.color {
+        ColorArg::Auto => driver::Colour::Auto,
+        ColorArg::Always => driver::Colour::Always,
+        ColorArg::Never => driver::Colour::Never,
+    };
+    driver::configure(driver::Settings { colour, lib_path: cli.lib_path });
+    match cli.command {
         Command::Check { spec, format: f } => driver::check(&spec, format(f)),
         Command::Plan { spec, output, format: f } => driver::plan(&spec, output.as_deref(), format(f)),
         Command::Simulate { spec, samples, seed, only, out, plot, axes, replay } => {
@@ -185,5 +213,8 @@ fn main() -> ExitCode {
         Command::Net { file, format, activation, eval } => {
             driver::net(&file, format.as_deref(), activation.as_deref(), eval.as_deref())
         }
+        Command::Completions { shell } => driver::completions(shell, Cli::command()),
+        Command::Man => driver::man(Cli::command()),
+        Command::Explain { code } => driver::explain(&code),
     }
 }

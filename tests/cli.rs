@@ -303,3 +303,85 @@ fn a_closed_standard_output_ends_quietly() {
         assert!(matches!(out.status.code(), Some(141) | Some(0)), "{:?} {err}", out.status);
     }
 }
+
+#[test]
+fn completions_for_every_shell_and_a_man_page() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let out = hnnc(&["completions", shell], &[]);
+        assert_eq!(out.status.code(), Some(0), "{shell}");
+        let script = String::from_utf8_lossy(&out.stdout);
+        assert!(script.contains("hnnc") && script.contains("verify") && script.contains("lib-path"), "{shell}");
+    }
+    assert_eq!(hnnc(&["completions", "tcsh"], &[]).status.code(), Some(2));
+    let man = hnnc(&["man"], &[]);
+    assert_eq!(man.status.code(), Some(0));
+    let page = String::from_utf8_lossy(&man.stdout);
+    assert!(page.starts_with(".ie") || page.contains(".TH hnnc"), "{page}");
+    assert!(page.contains("verify") && page.contains("\\-\\-color"), "{page}");
+}
+
+#[test]
+fn explain_prints_the_documented_section_of_a_code() {
+    let out = hnnc(&["explain", "E0101"], &[]);
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with("### E0101") && text.contains("Unknown name"), "{text}");
+    assert!(!text.contains("### E0102"), "{text}");
+    assert_eq!(hnnc(&["explain", "w0002"], &[]).status.code(), Some(0));
+    let out = hnnc(&["explain", "E9999"], &[]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`E9999` is not a diagnostic code"));
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn color_flag_decides_terminal_colours_of_diagnostics() {
+    let dir = temp_dir("color");
+    let spec = dir.join("bad.hnn");
+    std::fs::write(&spec, "system S {\n    state x: m\n    der x = y\n}\n").unwrap_or_default();
+    let spec = spec.display().to_string();
+    let escapes = |args: &[&str], env: &[(&str, &str)]| {
+        let out = hnnc(args, env);
+        assert_eq!(out.status.code(), Some(2));
+        String::from_utf8_lossy(&out.stderr).contains('\u{1b}')
+    };
+    // Standard error is a pipe here: `auto` means no colours.
+    assert!(!escapes(&["check", &spec], &[]));
+    assert!(escapes(&["check", &spec, "--color", "always"], &[]));
+    assert!(escapes(&["--color", "always", "check", &spec], &[("NO_COLOR", "1")]));
+    assert!(!escapes(&["check", &spec, "--color", "never"], &[]));
+    assert_eq!(hnnc(&["check", &spec, "--color", "sometimes"], &[]).status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The longest run of significant digits of a number in `line`.
+fn most_digits(line: &str) -> usize {
+    line.split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .map(|n| n.trim_start_matches(['0', '.']).chars().filter(char::is_ascii_digit).count())
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn human_output_prints_short_numbers() {
+    let dir = temp_dir("numbers");
+    let spec = dir.join("slide.hnn");
+    // Unsafe: from x = 0 with v near 1/3 the point passes 0.2 (a 1/3 prints 17 digits raw).
+    std::fs::write(
+        &spec,
+        "import std.vehicles\n\
+         planner Coast for DoubleIntegrator { every 0.1 s; a = 0 }\n\
+         scenario Slide for DoubleIntegrator {\n  initial { x = 0; v in [0.3333333333333333, 0.34] }\n  unsafe far { x >= 0.2 }\n  horizon 1 s\n}\n\
+         verify Coast on Slide { expect unsafe }\n",
+    )
+    .unwrap_or_default();
+    let spec = spec.display().to_string();
+    for args in [vec!["simulate", &spec, "--samples", "50"], vec!["verify", &spec, "--quiet"]] {
+        let out = hnnc(&args, &[]);
+        assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text.lines().find(|l| l.contains("counterexample")).unwrap_or_else(|| panic!("{text}"));
+        assert!(most_digits(line) <= 6, "{line}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -18,9 +18,17 @@ struct Client {
 
 impl Client {
     fn start() -> Client {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_hnnc"))
+        Client::start_with(|cmd| {
+            cmd.env("HNN_STDLIB", common::root().join("stdlib"));
+        })
+    }
+
+    /// A server whose command `configure` adjusts (its environment).
+    fn start_with(configure: impl FnOnce(&mut Command)) -> Client {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_hnnc"));
+        configure(&mut cmd);
+        let mut child = cmd
             .arg("lsp")
-            .env("HNN_STDLIB", common::root().join("stdlib"))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -359,6 +367,33 @@ fn completion_offers_what_the_context_allows() {
     // After `import std.`: the standard library's modules.
     let std_mods = c.complete(&uri, 0, "import std.".len());
     assert_eq!(std_mods, [("vehicles".to_string(), MODULE)]);
+    shut(c);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Without HNN_STDLIB the server writes the compiled-in modules to its cache folder, so
+/// go to definition into `std` opens a real file; completion lists the embedded modules.
+#[test]
+fn the_embedded_standard_library_serves_definition_and_completion() {
+    let dir = scratch("embedded");
+    let cache = dir.join("cache");
+    let mut c = Client::start_with(|cmd| {
+        cmd.env_remove("HNN_STDLIB").env("XDG_CACHE_HOME", &cache);
+    });
+    c.request("initialize", json!({"processId": null, "rootUri": null, "capabilities": {}}));
+    c.notify("initialized", json!({}));
+    let uri = uri_of(&dir.join("a.hnn"));
+    c.open(&uri, "import std.vehicles\nplanner P for DoubleIntegrator { every 0.1 s; a = -1 }\n");
+    assert!(c.diagnostics(&uri).is_empty());
+    let def = c.request(
+        "textDocument/definition",
+        json!({"textDocument": {"uri": uri}, "position": {"line": 1, "character": "planner P for Do".len()}}),
+    );
+    let target = def["result"]["uri"].as_str().unwrap_or("").to_string();
+    assert!(target.starts_with(&uri_of(&cache)) && target.ends_with("/vehicles.hnn"), "{def}");
+    let opened = std::fs::read_to_string(target.trim_start_matches("file://")).unwrap_or_default();
+    assert_eq!(opened, include_str!("../stdlib/vehicles.hnn"));
+    assert_eq!(c.complete(&uri, 0, "import std.".len()), [("vehicles".to_string(), 9)]);
     shut(c);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,9 +1,12 @@
 //! Reading the root file and everything it imports, each file once, imports first.
 
+use super::Options;
 use super::files::{Files, io_words, normalise};
+use super::stdlib;
 use crate::diag::{Code, Diagnostic, FileId, SourceMap, Span};
 use crate::syntax::{self, ImportTarget, Item, Module};
 use std::collections::HashMap;
+use std::io;
 use std::path::{Path, PathBuf};
 
 /// One parsed source file.
@@ -23,7 +26,7 @@ impl Loaded {
 
 pub struct Loader<'a> {
     pub files: &'a dyn Files,
-    pub stdlib: PathBuf,
+    pub options: &'a Options,
     pub sources: SourceMap,
     pub loaded: Vec<Loaded>,
     pub diagnostics: Vec<Diagnostic>,
@@ -35,10 +38,10 @@ pub struct Loader<'a> {
 const MAX_MODULES: usize = 1000;
 
 impl<'a> Loader<'a> {
-    pub fn new(files: &'a dyn Files, stdlib: PathBuf) -> Loader<'a> {
+    pub fn new(files: &'a dyn Files, options: &'a Options) -> Loader<'a> {
         Loader {
             files,
-            stdlib,
+            options,
             sources: SourceMap::new(),
             loaded: Vec::new(),
             diagnostics: Vec::new(),
@@ -90,18 +93,51 @@ impl<'a> Loader<'a> {
         file
     }
 
+    /// Reads a file: the embedded standard modules under `<std>/`, else through `files`.
+    fn read(&self, path: &Path) -> io::Result<Vec<u8>> {
+        if self.options.stdlib.is_none() && path.starts_with(stdlib::ROOT) {
+            return stdlib::read(path)
+                .map(|t| t.as_bytes().to_vec())
+                .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no such file"));
+        }
+        self.files.read(path)
+    }
+
     fn import(&mut self, from: FileId, dir: &Path, target: &ImportTarget, span: Span, chain: &mut Vec<PathBuf>) {
-        let (path, shown) = match target {
-            ImportTarget::Path(s) => (normalise(&dir.join(&s.value)), format!("\"{}\"", s.value)),
+        let shown = match target {
+            ImportTarget::Path(s) => format!("\"{}\"", s.value),
             ImportTarget::Std(parts) => {
-                let mut p = self.stdlib.clone();
-                for part in parts {
-                    p.push(&part.text);
-                }
-                p.set_extension("hnn");
                 let name: Vec<&str> = parts.iter().map(|n| n.text.as_str()).collect();
-                (normalise(&p), format!("std.{}", name.join(".")))
+                format!("std.{}", name.join("."))
             }
+        };
+        let candidates = self.options.import_candidates(dir, target);
+        // The first candidate already loaded (or being loaded) or readable.
+        let mut found = None;
+        let mut first_error = None;
+        for path in &candidates {
+            if self.seen.contains_key(path) {
+                found = Some((path.clone(), None));
+                break;
+            }
+            match self.read(path) {
+                Ok(bytes) => {
+                    found = Some((path.clone(), Some(bytes)));
+                    break;
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        let Some((path, bytes)) = found else {
+            let why = first_error.map_or_else(|| "no such file".to_string(), |e| io_words(&e));
+            let looked = candidates.first().map_or_else(String::new, |p| p.display().to_string());
+            let d = Diagnostic::error(Code::ImportNotFound, format!("cannot import {shown}: {why}"))
+                .at(from, span, format!("looked for `{looked}`"))
+                .hint(self.not_found_hint(target, &candidates));
+            self.diagnostics.push(d);
+            return;
         };
         match self.seen.get(&path) {
             Some(Some(_)) => return,
@@ -128,22 +164,29 @@ impl<'a> Loader<'a> {
             );
             return;
         }
-        match self.files.read(&path) {
-            Ok(bytes) => {
-                self.load_bytes(path, bytes, false, chain);
+        if let Some(bytes) = bytes {
+            self.load_bytes(path, bytes, false, chain);
+        }
+    }
+
+    /// Where an import was looked for, and what there is.
+    fn not_found_hint(&self, target: &ImportTarget, candidates: &[PathBuf]) -> String {
+        match (target, &self.options.stdlib) {
+            (ImportTarget::Std(_), Some(folder)) => {
+                format!("standard modules are read from `{}` (HNN_STDLIB)", folder.display())
             }
-            Err(e) => {
-                let mut d = Diagnostic::error(Code::ImportNotFound, format!("cannot import {shown}: {}", io_words(&e)))
-                    .at(from, span, format!("looked for `{}`", path.display()));
-                d = match target {
-                    ImportTarget::Std(_) => d.hint(format!(
-                        "standard modules live in `{}`; set HNN_STDLIB to use another folder",
-                        self.stdlib.display()
-                    )),
-                    ImportTarget::Path(_) => d.hint("paths are relative to the importing file"),
-                };
-                self.diagnostics.push(d);
+            (ImportTarget::Std(_), None) => {
+                let names: Vec<String> = stdlib::names_in("").iter().map(|n| format!("std.{n}")).collect();
+                format!("the standard library has {}", names.join(", "))
             }
+            (ImportTarget::Path(_), _) if candidates.len() > 1 => {
+                let dirs: Vec<String> = self.options.lib_path.iter().map(|d| format!("`{}`", d.display())).collect();
+                format!(
+                    "paths are relative to the importing file, then to the --lib-path and HNNC_PATH folders ({})",
+                    dirs.join(", ")
+                )
+            }
+            (ImportTarget::Path(_), _) => "paths are relative to the importing file".to_string(),
         }
     }
 }

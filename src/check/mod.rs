@@ -17,6 +17,7 @@ mod network;
 mod planner;
 mod scenario;
 mod sets;
+pub mod stdlib;
 mod system;
 pub mod units;
 mod verify;
@@ -25,7 +26,7 @@ pub use files::{DiskFiles, Files, MemFiles};
 pub use model::Model;
 
 use crate::diag::{Code, Diagnostic, FileId, SourceMap, Span};
-use crate::syntax::Item;
+use crate::syntax::{ImportTarget, Item};
 use load::{Loaded, Loader};
 use model::Origin;
 use names::Global;
@@ -33,19 +34,52 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Settings of a check run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Options {
-    /// The folder `import std.NAME` reads `NAME.hnn` from.
-    pub stdlib: PathBuf,
+    /// A folder that replaces the embedded standard modules (`HNN_STDLIB`, for hnnc's
+    /// developers); `None`: the modules compiled into hnnc ([`stdlib`]).
+    pub stdlib: Option<PathBuf>,
+    /// Folders searched in order for an `import "FILE"` that is not beside the importing
+    /// file (`--lib-path`, then `HNNC_PATH`).
+    pub lib_path: Vec<PathBuf>,
 }
 
 impl Options {
-    /// `HNN_STDLIB` when set, else the `stdlib/` folder of hnnc's source tree.
+    /// `HNN_STDLIB` and `HNNC_PATH` (colon-separated) from the environment.
     pub fn from_env() -> Options {
-        let stdlib = std::env::var_os("HNN_STDLIB")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("stdlib"));
-        Options { stdlib }
+        let stdlib = std::env::var_os("HNN_STDLIB").filter(|s| !s.is_empty()).map(PathBuf::from);
+        let lib_path = std::env::var_os("HNNC_PATH")
+            .map(|v| std::env::split_paths(&v).filter(|p| !p.as_os_str().is_empty()).collect())
+            .unwrap_or_default();
+        Options { stdlib, lib_path }
+    }
+
+    /// The files an import may name, in search order (the first that exists is read):
+    /// `std.a.b` is `a/b.hnn` of the standard library; a relative `"FILE"` is looked for
+    /// beside the importing file (in `dir`), then in each [`Options::lib_path`] folder.
+    pub fn import_candidates(&self, dir: &Path, target: &ImportTarget) -> Vec<PathBuf> {
+        match target {
+            ImportTarget::Std(parts) => {
+                let parts: Vec<&str> = parts.iter().map(|n| n.text.as_str()).collect();
+                vec![match &self.stdlib {
+                    Some(folder) => {
+                        let mut p = folder.clone();
+                        parts.iter().for_each(|s| p.push(s));
+                        p.set_extension("hnn");
+                        files::normalise(&p)
+                    }
+                    None => stdlib::virtual_path(&parts),
+                }]
+            }
+            ImportTarget::Path(s) => {
+                let file = Path::new(&s.value);
+                let mut out = vec![files::normalise(&dir.join(file))];
+                if file.is_relative() {
+                    out.extend(self.lib_path.iter().map(|d| files::normalise(&d.join(file))));
+                }
+                out
+            }
+        }
     }
 }
 
@@ -66,7 +100,7 @@ impl Checked {
 
 /// Checks the spec at `path` and everything it imports.
 pub fn check_file(path: &Path, files: &dyn Files, options: &Options) -> Checked {
-    let mut loader = Loader::new(files, options.stdlib.clone());
+    let mut loader = Loader::new(files, options);
     let root = loader.load_root(path);
     let mut diagnostics = std::mem::take(&mut loader.diagnostics);
     for l in &mut loader.loaded {

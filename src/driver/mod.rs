@@ -1,9 +1,9 @@
 //! What each CLI command does, for `main.rs` to call: run the pipeline, print, and pick
 //! the exit code. Exit codes: 0 success, 2 the spec has errors (see `docs/cli.md`).
 
-use crate::check::{self, Checked, DiskFiles, Options};
+use crate::check::{self, Checked, DiskFiles};
 use crate::diag::{render_json, render_terminal};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -18,7 +18,7 @@ pub enum Format {
 pub const EXIT_SPEC_ERRORS: u8 = 2;
 
 fn run_check(spec: &Path) -> Checked {
-    check::check_file(spec, &DiskFiles, &Options::from_env())
+    check::check_file(spec, &DiskFiles, &check_options())
 }
 
 /// Prints the diagnostics: human ones on standard error; JSON on standard output, or on
@@ -28,8 +28,7 @@ fn print_diagnostics(checked: &Checked, format: Format, json_to_stderr: bool) {
         Format::Json if json_to_stderr => eprintln!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Json => println!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Human => {
-            let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-            let text = render_terminal(&checked.sources, &checked.diagnostics, colour);
+            let text = render_terminal(&checked.sources, &checked.diagnostics, colour_stderr());
             let mut err = std::io::stderr().lock();
             let _ = err.write_all(text.as_bytes());
             let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
@@ -174,7 +173,7 @@ pub fn net(file: &Path, format: Option<&str>, activation: Option<&str>, eval: Op
 
 /// `hnnc lsp`: the language server on stdio; exit 0 after `exit`, 1 on a protocol error.
 pub fn lsp() -> ExitCode {
-    match crate::lsp::run_stdio() {
+    match crate::lsp::run_stdio(check_options()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hnnc lsp: {e}");
@@ -183,9 +182,15 @@ pub fn lsp() -> ExitCode {
     }
 }
 
+mod explain;
+mod settings;
+mod shell;
 mod simulate;
 mod test;
 mod verify;
+pub use explain::explain;
+pub use settings::{Colour, Settings, check_options, colour_stderr, configure, progress_template};
+pub use shell::{completions, man};
 pub use simulate::{SimulateArgs, density_path, simulate};
 pub use test::test;
 pub use verify::{VerifyArgs, verify};

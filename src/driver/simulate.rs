@@ -30,9 +30,9 @@ pub fn density_path(dir: &Path, plan: &ReachPlan) -> PathBuf {
     dir.join(format!("{}_on_{}_density.svg", plan.planner, plan.scenario))
 }
 
+/// A point in human text: rounded like every number there (`numeric::show`).
 fn fmt_point(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
-    format!("[{}]", parts.join(", "))
+    crate::numeric::show::values(v)
 }
 
 /// `--replay REPORT`: each selected block's counterexample in the report, simulated from
@@ -76,7 +76,8 @@ fn replay_report(report: &Path, selected: &[&ReachPlan]) -> ExitCode {
             Some(v) => {
                 any = true;
                 let (kind, set) = violated_set(&lp, v.kind);
-                println!("  replayed: {kind} `{set}` at t = {} s, state {}", v.at, fmt_point(&v.state));
+                let at = crate::numeric::show::value(v.at);
+                println!("  replayed: {kind} `{set}` at t = {at} s, state {}", fmt_point(&v.state));
             }
             None => println!("  replayed: no violation"),
         }
@@ -148,14 +149,13 @@ fn window_hits(
 
 pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
     use crate::diag::render_terminal;
-    use std::io::IsTerminal;
     let fail = |msg: String| {
         eprintln!("error: {msg}");
         ExitCode::from(EXIT_SPEC_ERRORS)
     };
-    let checked = crate::check::check_file(spec, &crate::check::DiskFiles, &crate::check::Options::from_env());
+    let checked = crate::check::check_file(spec, &crate::check::DiskFiles, &super::check_options());
     if !checked.diagnostics.is_empty() {
-        let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+        let colour = super::colour_stderr();
         eprint!("{}", render_terminal(&checked.sources, &checked.diagnostics, colour));
     }
     if checked.has_errors() {
@@ -231,15 +231,17 @@ pub fn simulate(spec: &Path, args: &SimulateArgs) -> ExitCode {
                 "  first counterexample: sample {}, initial {}{p}: {kind} `{set}` at t = {} s, state {}",
                 f.index,
                 fmt_point(initial),
-                f.violation.at,
+                crate::numeric::show::value(f.violation.at),
                 fmt_point(&f.violation.state)
             );
         }
         if let Some((i, lo, hi)) = plan.queried_window() {
             match window_hits(plan, &nets, i, lo, hi, samples, seed) {
                 Ok(n) => println!(
-                    "  window `{}` [{lo}, {hi}]: {n} trajectories meet its avoided set there",
-                    plan.setup.windows[i].name
+                    "  window `{}` [{}, {}]: {n} trajectories meet its avoided set there",
+                    plan.setup.windows[i].name,
+                    crate::numeric::show::written(lo),
+                    crate::numeric::show::written(hi)
                 ),
                 Err(e) => return fail(format!("`{name}`: {e}")),
             }

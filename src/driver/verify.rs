@@ -199,9 +199,9 @@ fn show_progress(plan: &ReachPlan, p: &Progress, done: &AtomicBool) {
         std::thread::sleep(Duration::from_millis(50));
         if bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(plan.setup.horizon_steps as u64);
-            if let Ok(style) =
-                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})")
-            {
+            if let Ok(style) = indicatif::ProgressStyle::with_template(&super::progress_template(
+                "{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})",
+            )) {
                 b.set_style(style.progress_chars("=> "));
             }
             b.set_prefix(format!("{} on {}", plan.planner, plan.scenario));

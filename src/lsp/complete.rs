@@ -68,7 +68,8 @@ struct Frame {
     item: Option<String>,
 }
 
-pub fn complete(text: &str, offset: usize, file: FileId, index: &Index, stdlib: &Path) -> Vec<CompletionItem> {
+/// `stdlib`: the folder of the standard modules, `None` for those compiled in.
+pub fn complete(text: &str, offset: usize, file: FileId, index: &Index, stdlib: Option<&Path>) -> Vec<CompletionItem> {
     let offset = offset.min(text.len());
     let toks = lex::lex(text);
     let inside =
@@ -83,7 +84,11 @@ pub fn complete(text: &str, offset: usize, file: FileId, index: &Index, stdlib: 
     }
     let line_start = text.get(..word_start).and_then(|t| t.rfind('\n')).map_or(0, |n| n + 1);
     if let Some(dir) = std_prefix(text.get(line_start..word_start).unwrap_or("")) {
-        return modules(&stdlib.join(dir));
+        let names = match stdlib {
+            Some(folder) => modules(&folder.join(dir)),
+            None => crate::check::stdlib::names_in(&dir),
+        };
+        return names.into_iter().map(|n| item(n, K::MODULE, Some("standard library module".into()))).collect();
     }
     let before: Vec<&Token> = toks.iter().filter(|t| t.span.end <= word_start && t.kind != Tok::Comment).collect();
     let word = |t: &Token| text.get(t.span.start..t.span.end).unwrap_or("");
@@ -211,7 +216,7 @@ fn std_prefix(line: &str) -> Option<String> {
 }
 
 /// The `.hnn` files and folders of a stdlib folder, as module names.
-fn modules(dir: &Path) -> Vec<CompletionItem> {
+fn modules(dir: &Path) -> Vec<String> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
     let mut names: Vec<String> = entries
         .filter_map(|e| {
@@ -222,7 +227,7 @@ fn modules(dir: &Path) -> Vec<CompletionItem> {
         .collect();
     names.sort();
     names.dedup();
-    names.into_iter().map(|n| item(n, K::MODULE, Some("standard library module".into()))).collect()
+    names
 }
 
 fn item(label: String, kind: K, detail: Option<String>) -> CompletionItem {
@@ -310,7 +315,7 @@ mod tests {
     }
 
     fn labels(text: &str) -> Vec<String> {
-        complete(text, text.len(), FileId(0), &Index::default(), Path::new("/nonexistent"))
+        complete(text, text.len(), FileId(0), &Index::default(), Some(Path::new("/nonexistent")))
             .into_iter()
             .map(|i| i.label)
             .collect()
@@ -332,7 +337,7 @@ mod tests {
         let text =
             "import std.\nsystem S { state x: m/s^2 /* é😀 */ der x = if x > 0 then 1 else \"2\n}\nverify {{ ] ; ";
         for offset in 0..=text.len() + 2 {
-            let _ = complete(text, offset, FileId(0), &Index::default(), Path::new("/nonexistent"));
+            let _ = complete(text, offset, FileId(0), &Index::default(), Some(Path::new("/nonexistent")));
         }
         let _ = super::super::tokens::tokens(text, FileId(0), &Index::default());
     }

@@ -53,7 +53,7 @@ mod tests {
     fn fixed(text: &str) -> Vec<String> {
         let mut files = MemFiles::new();
         files.insert("/spec/a.hnn", text);
-        let options = Options { stdlib: "/nonexistent".into() };
+        let options = Options { stdlib: Some("/nonexistent".into()), ..Options::default() };
         let checked = crate::check::check_file(std::path::Path::new("/spec/a.hnn"), &files, &options);
         let Some(root) = checked.root else { return Vec::new() };
         let uri: Uri = "file:///spec/a.hnn".parse().unwrap_or_else(|_| panic!("uri"));

@@ -76,7 +76,7 @@ pub struct Index {
 
 impl Index {
     /// Builds the index of every file the check read.
-    pub fn build(checked: &Checked, stdlib: &std::path::Path) -> Index {
+    pub fn build(checked: &Checked, options: &crate::check::Options) -> Index {
         let modules: Vec<_> = checked
             .sources
             .ids()
@@ -86,6 +86,7 @@ impl Index {
                 (file, path, text, crate::syntax::parse_text(file, text))
             })
             .collect();
+        let read: std::collections::HashSet<std::path::PathBuf> = modules.iter().map(|m| m.1.clone()).collect();
         let mut index = Index::default();
         for (file, _, text, module) in &modules {
             index.declare(*file, text, module);
@@ -93,7 +94,7 @@ impl Index {
         for (file, path, _, module) in &modules {
             let dir = path.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
             for item in &module.items {
-                index.refs_of(*file, &dir, stdlib, item);
+                index.refs_of(*file, &dir, options, &read, item);
             }
         }
         index
@@ -251,19 +252,27 @@ impl Index {
         }
     }
 
-    fn refs_of(&mut self, file: FileId, dir: &std::path::Path, stdlib: &std::path::Path, item: &Item) {
+    /// `read`: the paths of the files the check read, to tell which candidate of an
+    /// import (`Options::import_candidates`) it found.
+    fn refs_of(
+        &mut self,
+        file: FileId,
+        dir: &std::path::Path,
+        options: &crate::check::Options,
+        read: &std::collections::HashSet<std::path::PathBuf>,
+        item: &Item,
+    ) {
         match item {
             Item::Import(i) => {
-                let (path, span) = match &i.target {
-                    ImportTarget::Path(s) => (dir.join(&s.value), s.span),
+                let span = match &i.target {
+                    ImportTarget::Path(s) => s.span,
                     ImportTarget::Std(parts) => {
-                        let mut p = stdlib.to_path_buf();
-                        parts.iter().for_each(|n| p.push(&n.text));
-                        p.set_extension("hnn");
-                        (p, parts.first().map_or(i.span, |f| f.span.to(parts[parts.len() - 1].span)))
+                        parts.first().map_or(i.span, |f| f.span.to(parts[parts.len() - 1].span))
                     }
                 };
-                self.refs.push(Ref { file, span, target: Target::File(crate::check::files::normalise(&path)) });
+                let candidates = options.import_candidates(dir, &i.target);
+                let Some(path) = candidates.iter().find(|p| read.contains(*p)).or(candidates.first()) else { return };
+                self.refs.push(Ref { file, span, target: Target::File(path.clone()) });
             }
             Item::Const(c) => self.expr(file, None, &c.value),
             Item::Network(n) => {

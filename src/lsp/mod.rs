@@ -40,9 +40,9 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 /// Runs the server on stdin/stdout until the client says `exit`.
-pub fn run_stdio() -> Result<(), String> {
+pub fn run_stdio(options: Options) -> Result<(), String> {
     let (conn, threads) = Connection::stdio();
-    serve(&conn)?;
+    serve(&conn, with_std_files(options))?;
     drop(conn);
     threads.join().map_err(|e| e.to_string())
 }
@@ -59,8 +59,31 @@ struct Server<'c> {
     options: Options,
 }
 
+/// Editors open files, not text compiled into hnnc: unless `HNN_STDLIB` names a folder,
+/// the standard modules are written to a cache folder (`$XDG_CACHE_HOME/hnnc/std-VERSION`,
+/// else `~/.cache/...`) that the server reads them from, so go to definition into `std`
+/// lands in a real file. When that fails they keep their virtual `<std>/` paths:
+/// checking, hover and completion still work, only opening them does not.
+fn with_std_files(mut options: Options) -> Options {
+    if options.stdlib.is_none()
+        && let Some(dir) = std_cache_dir()
+        && let Ok(dir) = check::stdlib::materialise(&dir)
+    {
+        options.stdlib = Some(dir);
+    }
+    options
+}
+
+fn std_cache_dir() -> Option<PathBuf> {
+    let absolute = |v: std::ffi::OsString| Some(PathBuf::from(v)).filter(|p| p.is_absolute());
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .and_then(absolute)
+        .or_else(|| std::env::var_os("HOME").and_then(absolute).map(|h| h.join(".cache")))?;
+    Some(base.join("hnnc").join(format!("std-{}", env!("CARGO_PKG_VERSION"))))
+}
+
 /// Serves one connection: the initialize handshake, then requests until shutdown.
-pub fn serve(conn: &Connection) -> Result<(), String> {
+pub fn serve(conn: &Connection, options: Options) -> Result<(), String> {
     let caps = ServerCapabilities {
         text_document_sync: Some(TextDocumentSyncCapability::Kind(TextDocumentSyncKind::FULL)),
         hover_provider: Some(HoverProviderCapability::Simple(true)),
@@ -91,7 +114,7 @@ pub fn serve(conn: &Connection) -> Result<(), String> {
     let (id, _params) = conn.initialize_start().map_err(|e| e.to_string())?;
     let init = serde_json::to_value(init).map_err(|e| e.to_string())?;
     conn.initialize_finish(id, init).map_err(|e| e.to_string())?;
-    let mut server = Server { conn, docs: HashMap::new(), options: Options::from_env() };
+    let mut server = Server { conn, docs: HashMap::new(), options };
     for msg in &conn.receiver {
         match msg {
             Message::Request(req) => {
@@ -172,7 +195,7 @@ impl Server<'_> {
             }
         }
         let checked = check::check_file(&path, &files, &self.options);
-        let index = Index::build(&checked, &self.options.stdlib);
+        let index = Index::build(&checked, &self.options);
         let diagnostics = convert::diagnostics(&checked, checked.root);
         if let Ok(u) = uri.parse::<Uri>() {
             self.publish(u, diagnostics);
@@ -297,7 +320,7 @@ impl Server<'_> {
         let root = checked.root?;
         // The buffer, not the checked text: they are the same unless the file was too big.
         let offset = LineIndex::new(&doc.text).offset(p.position);
-        Some(complete::complete(&doc.text, offset, root, index, &self.options.stdlib))
+        Some(complete::complete(&doc.text, offset, root, index, self.options.stdlib.as_deref()))
     }
 
     fn semantic_tokens(&self, uri: &str) -> Option<SemanticTokensResult> {
@@ -319,8 +342,9 @@ impl Server<'_> {
     ) -> Result<Option<(lsp_types::Range, rename::Key)>, (ErrorCode, String)> {
         let Some((checked, index, range, Target::Def(d))) = self.target_at(p) else { return Ok(None) };
         let Some(key) = rename::key(checked, index, d) else { return Ok(None) };
-        let stdlib = crate::check::files::normalise(&self.options.stdlib);
-        if crate::check::files::normalise(Path::new(&key.file)).starts_with(&stdlib) {
+        let stdlib =
+            self.options.stdlib.as_deref().map_or_else(|| PathBuf::from(check::stdlib::ROOT), check::files::normalise);
+        if check::files::normalise(Path::new(&key.file)).starts_with(&stdlib) {
             let msg = format!("`{}` is declared in the standard library, which cannot be renamed", key.name);
             return Err((ErrorCode::InvalidRequest, msg));
         }

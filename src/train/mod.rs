@@ -13,10 +13,9 @@ mod target;
 
 use crate::check::model::{Model, Train};
 use crate::check::netfile::Activation;
-use crate::check::{self, DiskFiles, Options};
+use crate::check::{self, DiskFiles};
 use crate::diag::{Code, render_terminal};
 use mlp::{Data, Fit, Mlp, Rng};
-use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -113,7 +112,7 @@ mod bootstrap {
     /// Checks the spec, learning the shapes of missing network files from the arity and
     /// output diagnostics; prints the diagnostics. `None` when the spec has errors.
     pub fn check(spec: &Path, files: &Bootstrap) -> Option<Checked> {
-        let options = Options::from_env();
+        let options = crate::driver::check_options();
         let mut checked = check::check_file(spec, files, &options);
         for _ in 0..8 {
             let missing = files.missing.borrow().clone();
@@ -168,7 +167,7 @@ mod bootstrap {
             }
             checked = check::check_file(spec, files, &options);
         }
-        let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+        let colour = crate::driver::colour_stderr();
         let text = render_terminal(&checked.sources, &checked.diagnostics, colour);
         eprint!("{text}");
         if checked.has_errors() {
@@ -284,7 +283,9 @@ fn fit_and_write(
     // A progress bar on a terminal (the loss lines go to standard error either way).
     let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
         let b = indicatif::ProgressBar::new(epochs);
-        if let Ok(style) = indicatif::ProgressStyle::with_template("    [{bar:30}] epoch {pos}/{len} {msg}") {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&crate::driver::progress_template(
+            "    [{bar:30}] epoch {pos}/{len} {msg}",
+        )) {
             b.set_style(style.progress_chars("=> "));
         }
         b

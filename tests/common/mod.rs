@@ -11,7 +11,7 @@ pub fn root() -> PathBuf {
 
 /// Options with the project's own stdlib.
 pub fn options() -> Options {
-    Options { stdlib: root().join("stdlib") }
+    Options { stdlib: Some(root().join("stdlib")), ..Options::default() }
 }
 
 /// A real hnnc JSON network: `inputs -> 4 (relu) -> outputs (tanh)`, small fixed weights.
