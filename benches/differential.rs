@@ -256,10 +256,10 @@ fn main() {
                             *m.entry(f).or_default() += 1;
                         }
                     }
-                    if !o.findings.is_empty() {
-                        if let Ok(mut v) = failing.lock() {
-                            v.push((spec_seed, o.findings.clone()));
-                        }
+                    if !o.findings.is_empty()
+                        && let Ok(mut v) = failing.lock()
+                    {
+                        v.push((spec_seed, o.findings.clone()));
                     }
                     if let Ok(mut t) = total.lock() {
                         t.add(&o);

@@ -282,10 +282,10 @@ fn simulate(m: &Model, init: &[f64], tol: f64, stop: Option<f64>) -> Trajectory 
         if k == m.steps {
             break;
         }
-        if let Some(s) = stop {
-            if s <= tk {
-                break;
-            }
+        if let Some(s) = stop
+            && s <= tk
+        {
+            break;
         }
         let before = x.clone();
         let u = (m.control)(k, &mut x, &mut mode);

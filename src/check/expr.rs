@@ -470,11 +470,11 @@ impl Checker<'_> {
                 ));
                 return None;
             }
-            if let SysVar::Param(i) = v {
-                if scope.param_ranges {
-                    let range = self.model.systems.get(scope.system?)?.params.get(i)?.range;
-                    return Some((Expr::constant(range.outer()), dim));
-                }
+            if let SysVar::Param(i) = v
+                && scope.param_ranges
+            {
+                let range = self.model.systems.get(scope.system?)?.params.get(i)?.range;
+                return Some((Expr::constant(range.outer()), dim));
             }
             return Some((ir, dim));
         }
@@ -787,25 +787,25 @@ impl Checker<'_> {
                 Dim::Free => Dim::Free,
             },
         };
-        if let (Func::Clamp, [_, (lo, _), (hi, _)]) = (func, lowered.as_slice()) {
-            if let (Some(lo), Some(hi)) = (lo.as_const(), hi.as_const()) {
-                let lo = Value::new(lo, self.exact(&args[1], scope.system));
-                let hi = Value::new(hi, self.exact(&args[2], scope.system));
-                if lo.above(&hi) == Some(true) {
-                    self.push(
-                        Diagnostic::error(
-                            Code::ClampBounds,
-                            format!(
-                                "`clamp` bounds are out of order: the lower bound {} is above the upper bound {}",
-                                super::verify::show(&lo),
-                                super::verify::show(&hi)
-                            ),
-                        )
-                        .at(file, e.span, "lower bound above upper bound")
-                        .hint("swap the bounds: clamp(x, lo, hi) needs lo <= hi"),
-                    );
-                    return None;
-                }
+        if let (Func::Clamp, [_, (lo, _), (hi, _)]) = (func, lowered.as_slice())
+            && let (Some(lo), Some(hi)) = (lo.as_const(), hi.as_const())
+        {
+            let lo = Value::new(lo, self.exact(&args[1], scope.system));
+            let hi = Value::new(hi, self.exact(&args[2], scope.system));
+            if lo.above(&hi) == Some(true) {
+                self.push(
+                    Diagnostic::error(
+                        Code::ClampBounds,
+                        format!(
+                            "`clamp` bounds are out of order: the lower bound {} is above the upper bound {}",
+                            super::verify::show(&lo),
+                            super::verify::show(&hi)
+                        ),
+                    )
+                    .at(file, e.span, "lower bound above upper bound")
+                    .hint("swap the bounds: clamp(x, lo, hi) needs lo <= hi"),
+                );
+                return None;
             }
         }
         let args = lowered.into_iter().map(|l| l.0).collect();

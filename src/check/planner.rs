@@ -294,11 +294,11 @@ impl Checker<'_> {
             let Some((value, dim)) = lowered else {
                 continue;
             };
-            if let Some(u) = unit {
-                if !dim.fits(Dim::Known(u)) {
-                    self.unit_mismatch(file, a.value.span, dim, Dim::Known(u), &format!("{kind} `{}`", a.target.text));
-                    continue;
-                }
+            if let Some(u) = unit
+                && !dim.fits(Dim::Known(u))
+            {
+                self.unit_mismatch(file, a.value.span, dim, Dim::Known(u), &format!("{kind} `{}`", a.target.text));
+                continue;
             }
             match target {
                 Target::Input(input) => out.push(Assignment { input, value }),

@@ -157,10 +157,10 @@ impl Checker<'_> {
         }
         // Updates after the initial set: their clock must have a point initial value.
         for m in &s.members {
-            if let ScenarioMember::At { clock, time, assigns, span } = m {
-                if let Some(u) = self.update(file, system, clock, time, assigns, *span, &initial) {
-                    out.updates.push(u);
-                }
+            if let ScenarioMember::At { clock, time, assigns, span } = m
+                && let Some(u) = self.update(file, system, clock, time, assigns, *span, &initial)
+            {
+                out.updates.push(u);
             }
         }
         // Updates stay in source order: updates of one step apply in that order (each

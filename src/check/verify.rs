@@ -98,17 +98,17 @@ impl Checker<'_> {
                 }
                 VerifyOption::Partition(p, span) => {
                     once(self, "partition", *span);
-                    if let Some(e) = p {
-                        if let Some((b, _)) = self.const_expr(file, e, "a partition width") {
-                            if b.lo > 0.0 && b.hi <= 1.0 {
-                                partition = Partition::Fixed { width: b.lo };
-                            } else {
-                                self.push(
+                    if let Some(e) = p
+                        && let Some((b, _)) = self.const_expr(file, e, "a partition width")
+                    {
+                        if b.lo > 0.0 && b.hi <= 1.0 {
+                            partition = Partition::Fixed { width: b.lo };
+                        } else {
+                            self.push(
                                     Diagnostic::error(Code::BadOption, "a partition width is a fraction of the initial box, in (0, 1]")
                                         .at(file, e.span, "out of range")
                                         .hint("`partition 0.05` starts from cells 1/20 of the initial box wide; `partition auto` chooses"),
                                 );
-                            }
                         }
                     }
                 }

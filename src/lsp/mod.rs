@@ -275,18 +275,18 @@ impl Server<'_> {
                 if let Some(c) = def.container.map(|c| &index.defs[c]) {
                     text.push_str(&format!("\n\n{} of {} `{}`", def.kind.word(), c.kind.word(), c.name));
                 }
-                if def.kind == DefKind::Network {
-                    if let Some(n) = checked.model.networks.iter().find(|n| n.name == def.name && n.ok) {
-                        let acts: Vec<String> = n.activations.iter().map(|a| format!("{a:?}").to_lowercase()).collect();
-                        text.push_str(&format!(
-                            "\n\nfile `{}` ({}), {} input(s) -> {} output(s), activations {}",
-                            n.path,
-                            format!("{:?}", n.format).to_lowercase(),
-                            n.inputs,
-                            n.outputs,
-                            acts.join(", ")
-                        ));
-                    }
+                if def.kind == DefKind::Network
+                    && let Some(n) = checked.model.networks.iter().find(|n| n.name == def.name && n.ok)
+                {
+                    let acts: Vec<String> = n.activations.iter().map(|a| format!("{a:?}").to_lowercase()).collect();
+                    text.push_str(&format!(
+                        "\n\nfile `{}` ({}), {} input(s) -> {} output(s), activations {}",
+                        n.path,
+                        format!("{:?}", n.format).to_lowercase(),
+                        n.inputs,
+                        n.outputs,
+                        acts.join(", ")
+                    ));
                 }
                 if let Some(doc) = &def.doc {
                     text.push_str(&format!("\n\n{doc}"));

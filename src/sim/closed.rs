@@ -436,10 +436,10 @@ impl Loop {
                         }
                     },
                 };
-                if let Sel::Rules(list) = &sel {
-                    if let Some((m, _)) = list.iter().find(|(m, _)| *m >= modes.len()) {
-                        return Err(CompileError(format!("a rule names mode {m}, the planner has {}", modes.len())));
-                    }
+                if let Sel::Rules(list) = &sel
+                    && let Some((m, _)) = list.iter().find(|(m, _)| *m >= modes.len())
+                {
+                    return Err(CompileError(format!("a rule names mode {m}, the planner has {}", modes.len())));
                 }
                 let mut compiled = Vec::new();
                 for m in modes {
@@ -877,11 +877,11 @@ impl Loop {
                         r.states.push(b.pt.clone());
                     }
                     VIOLATED => {
-                        if let Some(v) = &b.violation[l] {
-                            if r.times.last() != Some(&v.at) {
-                                r.times.push(v.at);
-                                r.states.push(v.state.clone());
-                            }
+                        if let Some(v) = &b.violation[l]
+                            && r.times.last() != Some(&v.at)
+                        {
+                            r.times.push(v.at);
+                            r.states.push(v.state.clone());
                         }
                     }
                     _ => {}

@@ -144,14 +144,14 @@ pub fn sample_block_into<S: PathSink>(
                         VIOLATED => {
                             acc.violations += 1;
                             let index = first + l as u64;
-                            if acc.first.as_ref().is_none_or(|f| index < f.index) {
-                                if let Some(v) = &b.violation[l] {
-                                    acc.first = Some(Found {
-                                        index,
-                                        start: starts[l * dim..(l + 1) * dim].to_vec(),
-                                        violation: v.clone(),
-                                    });
-                                }
+                            if acc.first.as_ref().is_none_or(|f| index < f.index)
+                                && let Some(v) = &b.violation[l]
+                            {
+                                acc.first = Some(Found {
+                                    index,
+                                    start: starts[l * dim..(l + 1) * dim].to_vec(),
+                                    violation: v.clone(),
+                                });
                             }
                         }
                         DONE => acc.goals += 1,

@@ -19,10 +19,10 @@ pub fn syntax_error(file: FileId, text: &str, offset: usize, owner: &str, e: &Er
     };
     if let Some(attempts) = e.parse_attempts() {
         for stack in attempts.call_stacks() {
-            if let Some(rule) = stack.deepest.get_rule().or(stack.parent.as_ref()) {
-                if let Some(d) = describe(*rule) {
-                    add(d);
-                }
+            if let Some(rule) = stack.deepest.get_rule().or(stack.parent.as_ref())
+                && let Some(d) = describe(*rule)
+            {
+                add(d);
             }
         }
         for t in attempts.expected_tokens() {

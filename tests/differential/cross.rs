@@ -242,10 +242,10 @@ fn block(cx: &mut Ctx<'_>, v: &super::generate::Verify) {
             _ => cx.fail(format!("input `{u}`: bounds {pb:?} in the plan, {bounds:?} in the source")),
         }
     }
-    if let Some((lo, hi)) = &d.param {
-        if !plan.system.params.first().is_some_and(|p| range_holds(&p.range, lo, hi)) {
-            cx.fail(format!("param `k`: {:?} in the plan, [{lo}, {hi}] in the source", plan.system.params.first()));
-        }
+    if let Some((lo, hi)) = &d.param
+        && !plan.system.params.first().is_some_and(|p| range_holds(&p.range, lo, hi))
+    {
+        cx.fail(format!("param `k`: {:?} in the plan, [{lo}, {hi}] in the source", plan.system.params.first()));
     }
     let period = super::generate::secs(d.period);
     if !holds(plan.controller.period.lo, plan.controller.period.hi, &period) {
@@ -405,10 +405,10 @@ fn block(cx: &mut Ctx<'_>, v: &super::generate::Verify) {
             cx.fail(format!("{} `{}` is not in the plan", set.kind, set.name));
             continue;
         };
-        if let Some(k) = set.step {
-            if !plan.setup.reach.iter().any(|r| r.set.name == set.name && r.step == k) {
-                cx.fail(format!("reach `{}` is not at step {k} in the plan", set.name));
-            }
+        if let Some(k) = set.step
+            && !plan.setup.reach.iter().any(|r| r.set.name == set.name && r.step == k)
+        {
+            cx.fail(format!("reach `{}` is not at step {k} in the plan", set.name));
         }
         same_set(cx, &format!("{} `{}`", set.kind, set.name), &ps, &set.constraints);
     }

@@ -311,30 +311,28 @@ fn safe_checks(plan: &ReachPlan, trajs: &[Traj], res: &BlockResult, rep: &mut Re
         let mut entered = false;
         let mut in_window = false;
         for p in &tr.points {
-            if contained_ok {
-                if let Err(why) = contained(&by_step[p.step.min(steps.saturating_sub(1))], p.t, &p.x, tol) {
-                    rep.add(
-                        "flowpipe",
-                        format!(
-                            "SAFE, but {} at t = {} (step {}, {:?}) is at {}: {why}",
-                            origin(),
-                            p.t,
-                            p.step,
-                            p.kind,
-                            show(&p.x)
-                        ),
-                    );
-                    contained_ok = false;
-                }
+            if contained_ok && let Err(why) = contained(&by_step[p.step.min(steps.saturating_sub(1))], p.t, &p.x, tol) {
+                rep.add(
+                    "flowpipe",
+                    format!(
+                        "SAFE, but {} at t = {} (step {}, {:?}) is at {}: {why}",
+                        origin(),
+                        p.t,
+                        p.step,
+                        p.kind,
+                        show(&p.x)
+                    ),
+                );
+                contained_ok = false;
             }
-            if !entered {
-                if let Some(set) = plan.setup.unsafe_sets.iter().find(|set| side(set, &p.x, true, REL) == Side::In) {
-                    rep.add(
-                        "unsafe",
-                        format!("SAFE, but {} enters `{}` at t = {}: {}", origin(), set.name, p.t, show(&p.x)),
-                    );
-                    entered = true;
-                }
+            if !entered
+                && let Some(set) = plan.setup.unsafe_sets.iter().find(|set| side(set, &p.x, true, REL) == Side::In)
+            {
+                rep.add(
+                    "unsafe",
+                    format!("SAFE, but {} enters `{}` at t = {}: {}", origin(), set.name, p.t, show(&p.x)),
+                );
+                entered = true;
             }
             for (w, win) in plan.setup.windows.iter().enumerate() {
                 let Some(certified) = res.windows.get(w) else { continue };
@@ -361,19 +359,19 @@ fn safe_checks(plan: &ReachPlan, trajs: &[Traj], res: &BlockResult, rep: &mut Re
             }
         }
         for ob in &plan.setup.reach {
-            if let Some(rec) = tr.steps.get(ob.step) {
-                if side(&ob.set, &rec.before, true, REL) == Side::Out {
-                    rep.add(
-                        "reach",
-                        format!(
-                            "SAFE, but {} misses `{}` at step {}: {}",
-                            origin(),
-                            ob.set.name,
-                            ob.step,
-                            show(&rec.before)
-                        ),
-                    );
-                }
+            if let Some(rec) = tr.steps.get(ob.step)
+                && side(&ob.set, &rec.before, true, REL) == Side::Out
+            {
+                rep.add(
+                    "reach",
+                    format!(
+                        "SAFE, but {} misses `{}` at step {}: {}",
+                        origin(),
+                        ob.set.name,
+                        ob.step,
+                        show(&rec.before)
+                    ),
+                );
             }
         }
     }
@@ -529,19 +527,20 @@ fn compare_sim(
                 );
                 break;
             }
-            if !goal_entry && k < full_kmax && tr.goal != Some(k) {
-                if let Some(m) = modes.next() {
-                    if s.mode != Some(*m) {
-                        rep.add(
-                            "sim",
-                            format!(
-                                "{origin}: at step {k} hnnc::sim is in mode {m}, the independent simulation in {:?}",
-                                s.mode
-                            ),
-                        );
-                        break;
-                    }
-                }
+            if !goal_entry
+                && k < full_kmax
+                && tr.goal != Some(k)
+                && let Some(m) = modes.next()
+                && s.mode != Some(*m)
+            {
+                rep.add(
+                    "sim",
+                    format!(
+                        "{origin}: at step {k} hnnc::sim is in mode {m}, the independent simulation in {:?}",
+                        s.mode
+                    ),
+                );
+                break;
             }
             let d = rec.states[j].iter().zip(mine).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             if d > tol || rec.states[j].len() != mine.len() {
@@ -719,10 +718,10 @@ pub fn run_boundary(seed: u64, cfg: &Config) -> Outcome {
         if let Some(w) = wrong {
             rep.add("boundary", format!("{w} (the rate is {}): {}\n{}", case.how, res.reason, case.text));
         }
-        if res.verdict == Verdict::Unsafe {
-            if let Ok(sim) = Sim::new(plan) {
-                unsafe_checks(plan, &sim, &res, &mut rep);
-            }
+        if res.verdict == Verdict::Unsafe
+            && let Ok(sim) = Sim::new(plan)
+        {
+            unsafe_checks(plan, &sim, &res, &mut rep);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

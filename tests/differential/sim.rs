@@ -647,10 +647,11 @@ impl<'a> Sim<'a> {
                 tr.steps.push(rec);
                 break;
             }
-            if hier && self.triggers(k, rec.updated) {
-                if let Some(m) = self.select(&x, &p, &mut tie) {
-                    mode = Some(m);
-                }
+            if hier
+                && self.triggers(k, rec.updated)
+                && let Some(m) = self.select(&x, &p, &mut tie)
+            {
+                mode = Some(m);
             }
             let (assign, reset) = match (&self.plan.controller.control, mode) {
                 (Control::Single { assign, reset }, _) => (assign, reset),

@@ -207,10 +207,11 @@ impl Builder {
     fn elementwise(&mut self, op: Op, c: &[f64], loc: &str) -> Result<(), NetFileError> {
         let err = |m: String| Err(NetFileError::new(m).at(loc.to_string()));
         let want = self.width().or((self.pre.len() > 1).then_some(self.pre.len()));
-        if let Some(w) = want {
-            if c.len() != 1 && c.len() != w {
-                return err(format!("the constant has {} values but the data vector has {w}", c.len()));
-            }
+        if let Some(w) = want
+            && c.len() != 1
+            && c.len() != w
+        {
+            return err(format!("the constant has {} values but the data vector has {w}", c.len()));
         }
         if matches!(op, Op::Mul | Op::Div) && c.contains(&0.0) {
             let what = if op == Op::Mul { "multiplies" } else { "divides" };
@@ -260,13 +261,13 @@ impl Builder {
     /// A linear node with weights `w` (one row per neuron) and bias `b`.
     fn linear(&mut self, mut w: Vec<Vec<f64>>, mut b: Vec<f64>, n_in: usize, loc: &str) -> Result<(), NetFileError> {
         let known = self.width().or((self.pre.len() > 1).then_some(self.pre.len()));
-        if let Some(width) = known {
-            if width != n_in {
-                return Err(NetFileError::new(format!(
-                    "the weight matrix takes {n_in} inputs but the data vector has {width} entries"
-                ))
-                .at(loc.to_string()));
-            }
+        if let Some(width) = known
+            && width != n_in
+        {
+            return Err(NetFileError::new(format!(
+                "the weight matrix takes {n_in} inputs but the data vector has {width} entries"
+            ))
+            .at(loc.to_string()));
         }
         if let Some((w0, b0)) = self.open.take() {
             self.layers.push(Layer { weights: w0, bias: b0, activation: Activation::Linear });
@@ -528,12 +529,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<NetFile, NetFileError> {
         if n.op_type == "Constant" {
             consts.insert(out, constant_node(n, &node_loc(i, n))?);
             is_const[i] = true;
-        } else if n.op_type == "Identity" && n.input.len() == 1 {
-            if let Some(c) = consts.get(n.input[0].as_str()) {
-                let copy = Const { dims: c.dims.clone(), values: c.values.clone() };
-                consts.insert(out, copy);
-                is_const[i] = true;
-            }
+        } else if n.op_type == "Identity"
+            && n.input.len() == 1
+            && let Some(c) = consts.get(n.input[0].as_str())
+        {
+            let copy = Const { dims: c.dims.clone(), values: c.values.clone() };
+            consts.insert(out, copy);
+            is_const[i] = true;
         }
     }
 

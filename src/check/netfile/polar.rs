@@ -183,15 +183,15 @@ pub(super) fn read(bytes: &[u8], variant: Variant) -> Result<NetFile, NetFileErr
     let acts = match variant {
         Variant::Polar => read_activations(&mut h, n_hidden)?,
         Variant::Reachnn(given) => {
-            if let Some((line, tok)) = h.it.clone().next() {
-                if activation_word(tok).is_some() {
-                    return Err(NetFileError::new(format!(
-                        "found the activation '{}' where the ReachNN variant has its first weight",
-                        show(tok)
-                    ))
-                    .at(at_line(line))
-                    .hint(POLAR_HINT));
-                }
+            if let Some((line, tok)) = h.it.clone().next()
+                && activation_word(tok).is_some()
+            {
+                return Err(NetFileError::new(format!(
+                    "found the activation '{}' where the ReachNN variant has its first weight",
+                    show(tok)
+                ))
+                .at(at_line(line))
+                .hint(POLAR_HINT));
             }
             let Some(a) = given else {
                 return Err(NetFileError::new(
