@@ -3,7 +3,7 @@
 
 use crate::check::{Checked, DiskFiles};
 use crate::diag::{render_json, render_terminal};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -29,8 +29,7 @@ fn print_diagnostics(checked: &Checked, format: Format, json_to_stderr: bool) {
         Format::Json if json_to_stderr => eprintln!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Json => println!("{}", render_json(&checked.sources, &checked.diagnostics)),
         Format::Human => {
-            let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-            let text = render_terminal(&checked.sources, &checked.diagnostics, colour);
+            let text = render_terminal(&checked.sources, &checked.diagnostics, colour_stderr());
             let mut err = std::io::stderr().lock();
             let _ = err.write_all(text.as_bytes());
             let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
@@ -170,7 +169,7 @@ pub fn net(file: &Path, format: Option<&str>, activation: Option<&str>, eval: Op
 
 /// `hnnc lsp`: the language server on stdio; exit 0 after `exit`, 1 on a protocol error.
 pub fn lsp() -> ExitCode {
-    match crate::lsp::run_stdio() {
+    match crate::lsp::run_stdio(check_options()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hnnc lsp: {e}");
@@ -179,14 +178,20 @@ pub fn lsp() -> ExitCode {
     }
 }
 
+mod explain;
 mod interrupt;
 mod junit;
 mod progress;
+mod settings;
+mod shell;
 mod simulate;
 mod stdio;
 mod test;
 mod verify;
+pub use explain::explain;
 pub use progress::ProgressMode;
+pub use settings::{Colour, Settings, check_options, colour_stderr, configure, progress_template};
+pub use shell::{completions, man};
 pub use simulate::{SimulateArgs, density_path, simulate};
 pub use test::{TestFormat, test};
 pub use verify::{DEFAULT_TIME_LIMIT_S, TimeLimit, VerifyArgs, file_stem, parse_time_limit, plot_path, verify};

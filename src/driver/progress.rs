@@ -86,7 +86,7 @@ impl Display {
     fn new_bar(&self, name: &str, steps: usize) -> indicatif::ProgressBar {
         let b = self.multi.add(indicatif::ProgressBar::new(steps as u64));
         if let Ok(style) =
-            indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})")
+            indicatif::ProgressStyle::with_template(&super::progress_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})"))
         {
             b.set_style(style.progress_chars("=> "));
         }

@@ -2,7 +2,7 @@
 //! standard output for `--report -` and `-o -`.
 
 use crate::check::files::MAX_FILE_BYTES;
-use crate::check::{self, Checked, DiskFiles, MemFiles, Options};
+use crate::check::{self, Checked, DiskFiles, MemFiles};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -40,7 +40,7 @@ fn stdin_bytes() -> &'static Result<Vec<u8>, String> {
 /// Checks `spec`, from standard input when it is `-`; a read error becomes the usual
 /// "cannot read" diagnostic of the loader.
 pub fn check_spec(spec: &Path) -> Checked {
-    let options = Options::from_env();
+    let options = super::check_options();
     if !is_dash(spec) {
         return check::check_file(spec, &DiskFiles, &options);
     }

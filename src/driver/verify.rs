@@ -356,6 +356,7 @@ fn write_plots<'a>(
         builder = builder.num_threads(j);
     }
     let pool = builder.build().map_err(|e| format!("cannot start the worker threads: {e}"))?;
+    let blocks: Vec<&(ReachPlan, BlockReport)> = blocks.collect();
     // Every block's mode names: one colour per mode name across the figures.
     let modes: Vec<String> = blocks.iter().flat_map(|(_, b)| b.modes.iter().cloned()).collect();
     for (plan, block) in blocks {
