@@ -139,7 +139,7 @@ pub struct Stats {
 pub struct Progress {
     /// Cell runs finished (every retry after a split counts).
     pub cells: AtomicUsize,
-    /// The furthest control step a finished cell run reached (or failed at).
+    /// The furthest control step a cell run has reached (or failed at).
     pub step: AtomicUsize,
     /// Cells of the current wave still running, and of the next waves already queued.
     pub pending: AtomicUsize,
