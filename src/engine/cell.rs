@@ -118,6 +118,10 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
             }
         }
         live = next;
+        // For the display: a long first round otherwise shows step 0 until a cell ends.
+        if let Some(p) = ctx.progress {
+            p.step.fetch_max(k + 1, std::sync::atomic::Ordering::Relaxed);
+        }
     }
     for mut l in live {
         check_reach(ctx, last, &l.x).map_err(|why| fail(last, ctx.step_time(last), &l.branch, why, &l.x))?;
