@@ -85,9 +85,9 @@ impl Display {
 
     fn new_bar(&self, name: &str, steps: usize) -> indicatif::ProgressBar {
         let b = self.multi.add(indicatif::ProgressBar::new(steps as u64));
-        if let Ok(style) =
-            indicatif::ProgressStyle::with_template(&super::progress_template("{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})"))
-        {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&super::progress_template(
+            "{prefix} [{bar:30}] step {pos}/{len} {msg} ({elapsed})",
+        )) {
             b.set_style(style.progress_chars("=> "));
         }
         b.set_prefix(name.to_string());
