@@ -369,15 +369,26 @@ fn ctrl_c_writes_the_report_with_the_block_interrupted() {
     let dir = temp_dir("interrupt");
     let report = dir.join("r.json");
     let spec = LONG_BLOCK;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hnnc"))
+    let mut command = Command::new(env!("CARGO_BIN_EXE_hnnc"));
+    command
         .args(["verify", "-", "--progress", "plain", "--report"])
         .arg(&report)
         .current_dir(common::root().join("specs/examples"))
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("run hnnc");
+        .stderr(std::process::Stdio::piped());
+    // A test run started in the background of a script inherits SIGINT ignored, which hnnc
+    // (as every program) keeps: the child starts with the default disposition, as from a
+    // terminal.
+    // SAFETY: `signal` is async-signal-safe, and nothing else runs between fork and exec.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let mut child = command.spawn().expect("run hnnc");
     child.stdin.take().expect("stdin").write_all(spec.as_bytes()).expect("write stdin");
     // The first progress line means the block is running (and the handler installed).
     let mut err = std::io::BufReader::new(child.stderr.take().expect("stderr"));

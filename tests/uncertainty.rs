@@ -167,7 +167,14 @@ fn simulate_replays_a_reported_counterexample_with_its_signals() {
     let out = hnnc(&["simulate", spec, "--only", "Idle on Turn", "--replay", &report.display().to_string()]);
     assert_eq!(out.status.code(), Some(1), "the replay violates again");
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains(&format!("replayed: unsafe `far` at t = {at} s")), "{text}");
+    // Human text rounds its numbers (docs/report.md, "Numbers in human text").
+    let shown: f64 = text
+        .split("replayed: unsafe `far` at t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!((shown - at).abs() <= 1e-3 * at.abs().max(1.0), "{text} (report: {at})");
     // Without the signal (a constant w = 0) the same start is safe: the signal is replayed.
     let mut doc = json(&report);
     doc["results"][0]["counterexample"]["signals"]["disturbance"]["w"] = serde_json::json!(vec![0.0; 32]);
