@@ -11,7 +11,7 @@ use super::sets::{
 };
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
-use crate::numeric::taylor::shrink_wrap;
+use crate::numeric::taylor::{Absorbed, absorb};
 use crate::numeric::{Chunking, FlowError, Input, Interval, TaylorModel, flowpipe_until, flowpipe_wrapped, stiffness};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
@@ -73,6 +73,8 @@ pub type Outcome = Result<Vec<Track>, Failure>;
 
 struct Live {
     x: Vec<TaylorModel>,
+    /// `dy/dz` of the models' variables to the cell's, once re-boxed ([`absorb_end`]).
+    frame: Option<Vec<f64>>,
     branch: Vec<usize>,
     track: Track,
 }
@@ -81,34 +83,40 @@ struct Live {
 pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
     let plan = ctx.plan;
     let windows = plan.setup.windows.len();
-    let fail = |step: usize, time: Interval, branch: &[usize], why: Why, x: &[TaylorModel]| Failure {
-        step,
-        time,
-        branch: branch.to_vec(),
-        dim: ctx
-            .targets
-            .iter()
-            .find(|t| t.is_for(&why))
-            .and_then(|t| contributions(&t.set, x, cell.bounds.len()))
-            .and_then(|score| largest_open(&score, &cell.bounds))
-            .unwrap_or_else(|| split_dim(x, &cell.bounds)),
-        why,
+    let fail = |step: usize, time: Interval, branch: &[usize], why: Why, x: &[TaylorModel], frame: Option<&[f64]>| {
+        let x = in_cell_variables(x, frame);
+        Failure {
+            step,
+            time,
+            branch: branch.to_vec(),
+            dim: ctx
+                .targets
+                .iter()
+                .find(|t| t.is_for(&why))
+                .and_then(|t| contributions(&t.set, &x, cell.bounds.len()))
+                .and_then(|score| largest_open(&score, &cell.bounds))
+                .unwrap_or_else(|| split_dim(&x, &cell.bounds)),
+            why,
+        }
     };
-    let x0 = TaylorModel::from_box(&cell.bounds, ctx.order)
-        .map_err(|e| fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[]))?;
+    let x0 = TaylorModel::from_box(&cell.bounds, ctx.order).map_err(|e| {
+        fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[], None)
+    })?;
     let track =
         Track { branch: cell.branch.clone(), boxes: Vec::new(), end: End::Horizon, bad: vec![Vec::new(); windows] };
-    let mut live = vec![Live { x: x0, branch: cell.branch.clone(), track }];
+    let mut live = vec![Live { x: x0, frame: None, branch: cell.branch.clone(), track }];
     let mut done: Vec<Track> = Vec::new();
     let last = (cell.step + cell.steps).min(plan.setup.horizon_steps);
     for k in cell.step..last {
         let mut next: Vec<Live> = Vec::new();
         for l in live {
             if ctx.out_of_time() {
-                return Err(fail(k, ctx.step_time(k), &l.branch, Why::TimeLimit, &l.x));
+                return Err(fail(k, ctx.step_time(k), &l.branch, Why::TimeLimit, &l.x, l.frame.as_deref()));
             }
             let branch = l.branch.clone();
-            let outcome = advance(ctx, k, l).map_err(|(why, x)| fail(k, ctx.step_time(k), &branch, why, &x));
+            let frame = l.frame.clone();
+            let outcome =
+                advance(ctx, k, l).map_err(|(why, x)| fail(k, ctx.step_time(k), &branch, why, &x, frame.as_deref()));
             match outcome {
                 Ok(step) => {
                     next.extend(step.going);
@@ -124,7 +132,8 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         }
     }
     for mut l in live {
-        check_reach(ctx, last, &l.x).map_err(|why| fail(last, ctx.step_time(last), &l.branch, why, &l.x))?;
+        check_reach(ctx, last, &l.x)
+            .map_err(|why| fail(last, ctx.step_time(last), &l.branch, why, &l.x, l.frame.as_deref()))?;
         l.track.end = if last == plan.setup.horizon_steps {
             End::Horizon
         } else {
@@ -242,7 +251,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
     let mut step = Step { going: Vec::new(), finished: Vec::new() };
     // The track goes on in its last possible mode; the others fork from copies of it.
     let Some((last, others)) = modes.split_last() else { return Ok(step) };
-    let from = StepStart { k, x: &x, eval: &eval, jump: jump.as_deref(), branch: &l.branch };
+    let from = StepStart { k, x: &x, frame: l.frame.as_deref(), eval: &eval, jump: jump.as_deref(), branch: &l.branch };
     for m in others {
         step.going.push(mode_step(ctx, &from, *m, track.clone())?);
     }
@@ -255,6 +264,7 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
 struct StepStart<'a> {
     k: usize,
     x: &'a [TaylorModel],
+    frame: Option<&'a [f64]>,
     eval: &'a Eval<'a>,
     jump: Option<&'a [Interval]>,
     branch: &'a [usize],
@@ -313,8 +323,53 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
     }
     // Shrink wrapping: the end's interval remainders become a slightly larger domain of
     // its polynomials, so the next steps carry them with their dependencies.
-    let x = shrink_wrap(&fp.end).unwrap_or(fp.end);
-    Ok(Live { x, branch, track })
+    let (x, frame) = absorb_end(fp.end, from.frame);
+    Ok(Live { x, frame, branch, track })
+}
+
+/// The step's end with its remainders absorbed ([`absorb`]), and the sensitivity of its
+/// variables to the cell's (`None`: they are the cell's), composed with the one so far.
+fn absorb_end(end: Vec<TaylorModel>, frame: Option<&[f64]>) -> (Vec<TaylorModel>, Option<Vec<f64>>) {
+    match absorb(&end) {
+        None => (end, frame.map(<[f64]>::to_vec)),
+        Some(Absorbed::Inflated(x)) => (x, frame.map(<[f64]>::to_vec)),
+        Some(Absorbed::Reboxed(r)) => {
+            let d = end.len();
+            let frame = match frame {
+                None => r.frame,
+                Some(f) => {
+                    (0..d * d).map(|jk| (0..d).map(|l| r.frame[(jk / d) * d + l] * f[l * d + jk % d]).sum()).collect()
+                }
+            };
+            (r.models, Some(frame))
+        }
+    }
+}
+
+/// The models as linear functions of the cell's variables (through `frame`), for choosing
+/// where to split a cell; the models themselves when their variables are the cell's.
+fn in_cell_variables(x: &[TaylorModel], frame: Option<&[f64]>) -> Vec<TaylorModel> {
+    let Some(f) = frame else { return x.to_vec() };
+    let d = x.len();
+    if f.len() != d * d || x.iter().any(|m| m.nvars() != d) {
+        return x.to_vec();
+    }
+    x.iter()
+        .map(|m| {
+            let mut lin = vec![0.0; d];
+            for (exps, c) in m.poly().terms() {
+                if exps.iter().sum::<u32>() == 1
+                    && let Some(j) = exps.iter().position(|e| *e == 1)
+                {
+                    (0..d).for_each(|k| lin[k] += c * f[j * d + k]);
+                }
+            }
+            let unit = |k: usize| (0..d).map(|i| u32::from(i == k)).collect::<Vec<u32>>();
+            let terms: Vec<(Vec<u32>, f64)> =
+                std::iter::once((vec![0; d], m.poly().constant())).chain((0..d).map(|k| (unit(k), lin[k]))).collect();
+            TaylorModel::from_terms(d, m.order(), &terms).unwrap_or_else(|_| m.clone())
+        })
+        .collect()
 }
 
 /// Most chunks of a control step when the plain flowpipe fails ([`flow`]).

@@ -10,6 +10,7 @@
 //! remainder, using `|monomial| <= 1` on the domain. Nothing here panics on bad input;
 //! undefined compositions are [`TmError`] values.
 
+mod absorb;
 mod add;
 mod bound;
 mod compose;
@@ -19,13 +20,16 @@ mod model;
 mod monomial;
 mod mul;
 mod polynomial;
+mod rebox;
 mod shrink;
 mod substitute;
 mod univariate;
 
+pub use absorb::{Absorbed, absorb};
 pub use model::TaylorModel;
 pub use monomial::MAX_VARS;
 pub use polynomial::Polynomial;
+pub use rebox::{Rebox, rebox};
 pub use shrink::shrink_wrap;
 pub use univariate::Univariate;
 

@@ -203,7 +203,7 @@ fn inverse(a: &[f64], d: usize) -> Option<Vec<f64>> {
 }
 
 /// The degree-1 coefficients, row-major: `a[i * d + k]` is that of `z_k` in model `i`.
-fn linear_part(terms: &[Vec<(Vec<u32>, f64)>], d: usize) -> Vec<f64> {
+pub(super) fn linear_part(terms: &[Vec<(Vec<u32>, f64)>], d: usize) -> Vec<f64> {
     let mut a = vec![0.0; d * d];
     for (i, t) in terms.iter().enumerate() {
         for (exps, coef) in t {

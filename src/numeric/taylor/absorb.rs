@@ -1,0 +1,65 @@
+//! Where a control step ends, its interval remainders are absorbed into the polynomials,
+//! so the next steps carry them with their dependencies instead of as intervals that only
+//! grow. Two ways, each sound on its own: shrink wrapping ([`shrink_wrap`]) keeps the
+//! variables and the non-linear terms but inflates the domain, which multiplies every
+//! term of an inflated variable at every later step; re-boxing ([`rebox`]) keeps only a
+//! parallelotope, to which a remainder adds about its own size. Shrink wrapping is taken
+//! while it inflates little, re-boxing otherwise.
+//!
+//! Measured on ACC with the ReLU controller, whose output remainder is most of the ego
+//! acceleration's width: shrink wrapping inflated by 0.3 to 1.2 at every step and the ego
+//! car's position range grew 15 times in 15 steps; re-boxed, 1.8 times, and the benchmark
+//! is proved with one cell. The unicycle, whose non-linear terms matter, kept its wraps
+//! (inflations below 0.1) and ran as far.
+
+use super::{Rebox, TaylorModel, rebox, shrink_wrap};
+use crate::numeric::Interval;
+
+/// The largest domain inflation (`q - 1` of a variable) a shrink wrap may take before
+/// re-boxing is preferred.
+pub const MAX_WRAP_INFLATION: f64 = 0.1;
+
+/// The models with their remainders absorbed.
+#[derive(Clone, Debug)]
+pub enum Absorbed {
+    /// Shrink wrapped: the same variables over a larger domain.
+    Inflated(Vec<TaylorModel>),
+    /// Re-boxed: new variables (see [`Rebox::frame`]).
+    Reboxed(Rebox),
+}
+
+impl Absorbed {
+    /// The models.
+    pub fn models(&self) -> &[TaylorModel] {
+        match self {
+            Absorbed::Inflated(m) => m,
+            Absorbed::Reboxed(r) => &r.models,
+        }
+    }
+}
+
+/// The remainders of `x` absorbed, or `None` when neither way applies (no remainder, or
+/// models that are not one per variable).
+pub fn absorb(x: &[TaylorModel]) -> Option<Absorbed> {
+    if x.iter().all(|m| m.remainder() == Interval::ZERO) {
+        return None;
+    }
+    match shrink_wrap(x) {
+        Some(w) if inflation(x, &w) <= MAX_WRAP_INFLATION => Some(Absorbed::Inflated(w)),
+        w => rebox(x).map(Absorbed::Reboxed).or(w.map(Absorbed::Inflated)),
+    }
+}
+
+/// The largest relative growth of a variable's linear column (`q - 1` for a wrap that
+/// scaled variable `k` by `q`); a column that was zero (a free variable taking remainders)
+/// does not count.
+fn inflation(x: &[TaylorModel], wrapped: &[TaylorModel]) -> f64 {
+    let d = x.len();
+    let linear = |m: &[TaylorModel]| {
+        let terms: Vec<Vec<(Vec<u32>, f64)>> = m.iter().map(|m| m.poly().terms().collect()).collect();
+        super::shrink::linear_part(&terms, d)
+    };
+    let (a, b) = (linear(x), linear(wrapped));
+    let norm = |m: &[f64], k: usize| (0..d).map(|i| m[i * d + k].abs()).sum::<f64>();
+    (0..d).filter(|&k| norm(&a, k) > 0.0).map(|k| norm(&b, k) / norm(&a, k) - 1.0).fold(0.0, f64::max)
+}
