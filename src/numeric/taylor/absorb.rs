@@ -4,13 +4,15 @@
 //! variables and the non-linear terms but inflates the domain, which multiplies every
 //! term of an inflated variable at every later step; re-boxing ([`rebox`]) keeps only a
 //! parallelotope, to which a remainder adds about its own size. Shrink wrapping is taken
-//! while it inflates little, re-boxing otherwise.
+//! while it inflates little, re-boxing where it would inflate more; where shrink wrapping
+//! is declined, the interval remainders stay.
 //!
 //! Measured on ACC with the ReLU controller, whose output remainder is most of the ego
 //! acceleration's width: shrink wrapping inflated by 0.3 to 1.2 at every step and the ego
 //! car's position range grew 15 times in 15 steps; re-boxed, 1.8 times, and the benchmark
-//! is proved with one cell. The unicycle, whose non-linear terms matter, kept its wraps
-//! (inflations below 0.1) and ran as far.
+//! is proved with one cell. Re-boxing where the wrap is declined too lost the highway
+//! merging's certified window and the left turn's hierarchical proof (their loops need the
+//! non-linear terms that the kept remainders carry), so it is not done there.
 
 use super::{Rebox, TaylorModel, rebox, shrink_wrap};
 use crate::numeric::Interval;
@@ -38,15 +40,16 @@ impl Absorbed {
     }
 }
 
-/// The remainders of `x` absorbed, or `None` when neither way applies (no remainder, or
-/// models that are not one per variable).
+/// The remainders of `x` absorbed, or `None` when there is no remainder or shrink wrapping
+/// declines (the caller keeps the interval remainders then).
 pub fn absorb(x: &[TaylorModel]) -> Option<Absorbed> {
     if x.iter().all(|m| m.remainder() == Interval::ZERO) {
         return None;
     }
     match shrink_wrap(x) {
         Some(w) if inflation(x, &w) <= MAX_WRAP_INFLATION => Some(Absorbed::Inflated(w)),
-        w => rebox(x).map(Absorbed::Reboxed).or(w.map(Absorbed::Inflated)),
+        Some(w) => rebox(x).map(Absorbed::Reboxed).or(Some(Absorbed::Inflated(w))),
+        None => None,
     }
 }
 

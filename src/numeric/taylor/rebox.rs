@@ -159,6 +159,9 @@ pub fn rebox(x: &[TaylorModel]) -> Option<Rebox> {
 /// An orthonormal basis of `R^n`, row-major (`q[i * n + k]` is row `i` of column `k`):
 /// the columns of the `n x m` matrix `a` by decreasing norm, orthogonalised twice
 /// (modified Gram-Schmidt), then completed with unit vectors where they are dependent.
+// The frame is only a guess (soundness takes any invertible one), so plain `f64` square
+// roots serve.
+#[allow(clippy::disallowed_methods)]
 fn orthonormal_frame(a: &[f64], n: usize, m: usize) -> Vec<f64> {
     let column = |k: usize| (0..n).map(|i| a[i * m + k]).collect::<Vec<f64>>();
     let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -209,6 +212,7 @@ mod tests {
                 assert!((p - f64::from(j == k)).abs() < 1e-12, "{j} {k} {p}");
             }
         }
-        assert!((q[0].abs() - 0.5f64.sqrt()).abs() < 1e-6 && (q[3].abs() - 0.5f64.sqrt()).abs() < 1e-6);
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((q[0].abs() - r).abs() < 1e-6 && (q[3].abs() - r).abs() < 1e-6);
     }
 }
