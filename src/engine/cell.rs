@@ -321,8 +321,8 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
     if let Some(h) = hull {
         track.boxes.push((from.k, track.branch.len(), h));
     }
-    // Shrink wrapping: the end's interval remainders become a slightly larger domain of
-    // its polynomials, so the next steps carry them with their dependencies.
+    // The end's interval remainders absorbed (shrink wrapped or re-boxed), so the next
+    // steps carry them with their dependencies.
     let (x, frame) = absorb_end(fp.end, from.frame);
     Ok(Live { x, frame, branch, track })
 }

@@ -15,7 +15,6 @@
 //! non-linear terms that the kept remainders carry), so it is not done there.
 
 use super::{Rebox, TaylorModel, rebox, shrink_wrap};
-use crate::numeric::Interval;
 
 /// The largest domain inflation (`q - 1` of a variable) a shrink wrap may take before
 /// re-boxing is preferred.
@@ -43,9 +42,7 @@ impl Absorbed {
 /// The remainders of `x` absorbed, or `None` when there is no remainder or shrink wrapping
 /// declines (the caller keeps the interval remainders then).
 pub fn absorb(x: &[TaylorModel]) -> Option<Absorbed> {
-    if x.iter().all(|m| m.remainder() == Interval::ZERO) {
-        return None;
-    }
+    // `shrink_wrap` declines models without a remainder.
     match shrink_wrap(x) {
         Some(w) if inflation(x, &w) <= MAX_WRAP_INFLATION => Some(Absorbed::Inflated(w)),
         Some(w) => rebox(x).map(Absorbed::Reboxed).or(Some(Absorbed::Inflated(w))),
