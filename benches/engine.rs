@@ -72,7 +72,7 @@ fn run(plan: &ReachPlan, nets: &[Network]) -> (BlockResult, f64) {
     let r = engine::verify(
         plan,
         nets,
-        Options { time_limit_s: None, progress: None, interrupt: None, flowpipe_always: false },
+        Options { time_limit_s: None, progress: None, interrupt: None, flowpipe_always: false, region: None },
     );
     (r, t0.elapsed().as_secs_f64())
 }

@@ -43,6 +43,15 @@ enum PanelsArg {
     Modes,
 }
 
+impl From<PanelsArg> for Panels {
+    fn from(p: PanelsArg) -> Panels {
+        match p {
+            PanelsArg::None => Panels::None,
+            PanelsArg::Modes => Panels::Modes,
+        }
+    }
+}
+
 /// `--progress`: what `verify` shows while a block runs.
 #[derive(Clone, Copy, ValueEnum)]
 enum ProgressArg {
@@ -122,6 +131,39 @@ enum Command {
         /// `modes`: one panel per mode side by side in each figure; `none` (default): one.
         #[arg(long, value_enum, default_value = "none", requires = "plot")]
         panels: PanelsArg,
+        /// Verify only shard K (0-based) of N: every block's initial set is cut into
+        /// top-level cells and cell i is shard i mod N's; `hnnc merge` combines the parts
+        /// (docs/distributed.md). Needs --report.
+        #[arg(long, value_name = "K/N", value_parser = driver::parse_shard)]
+        shard: Option<driver::ShardArg>,
+        /// Top-level cells per block of a sharded run (default: one per shard).
+        #[arg(long = "shard-cells", value_name = "M", requires = "shard", value_parser = driver::parse_cells)]
+        shard_cells: Option<usize>,
+    },
+    /// Combine the parts of a sharded run (`verify --shard K/N`) into one report; exit
+    /// codes as verify (2 when the parts are not one run or a cell is missing).
+    Merge {
+        /// The parts' report files.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Write the merged report here; `-` for standard output.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Merge the parts given even if some are missing: their cells are UNKNOWN.
+        #[arg(long)]
+        partial: bool,
+        /// Write one SVG figure per block, as `verify --plot` does.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+        /// The figure's axes, as for `verify`.
+        #[arg(long, value_name = "X,Y", requires = "plot")]
+        axes: Option<String>,
+        /// One figure, or one panel per mode, as for `verify`.
+        #[arg(long, value_enum, default_value = "none", requires = "plot")]
+        panels: PanelsArg,
+        /// Worker threads for sampling the figures' trajectories.
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Run every verify block of every .hnn under the paths (default `specs`) and compare
     /// with its `expect`; prints `N passed, N failed` (exit 0 only when all pass).
@@ -232,20 +274,34 @@ fn main() -> ExitCode {
             axes,
             panels,
             flowpipe_always,
+            shard,
+            shard_cells,
         } => {
-            let panels = match panels {
-                PanelsArg::None => Panels::None,
-                PanelsArg::Modes => Panels::Modes,
-            };
+            let panels = panels.into();
             let progress = match (quiet, progress) {
                 (true, _) | (_, ProgressArg::None) => ProgressMode::None,
                 (_, ProgressArg::Auto) => ProgressMode::Auto,
                 (_, ProgressArg::Bar) => ProgressMode::Bar,
                 (_, ProgressArg::Plain) => ProgressMode::Plain,
             };
-            let args =
-                driver::VerifyArgs { report, only, jobs, time_limit, progress, plot, axes, panels, flowpipe_always };
+            let args = driver::VerifyArgs {
+                report,
+                only,
+                jobs,
+                time_limit,
+                progress,
+                plot,
+                axes,
+                panels,
+                flowpipe_always,
+                shard,
+                shard_cells,
+            };
             driver::verify(&specs, &args)
+        }
+        Command::Merge { parts, report, partial, plot, axes, panels, jobs } => {
+            let args = driver::MergeArgs { report, partial, plot, axes, panels: panels.into(), jobs };
+            driver::merge(&parts, &args)
         }
         Command::Test { paths, jobs, time_limit, format } => {
             let format = match format {

@@ -55,7 +55,10 @@ fn unknown_says_where_and_why() {
 #[test]
 fn the_time_limit_gives_unknown() {
     let plan = plans("tests/engine/nonlinear.hnn").remove(0);
-    let r = run(&plan, Options { time_limit_s: Some(1e-9), progress: None, interrupt: None, flowpipe_always: false });
+    let r = run(
+        &plan,
+        Options { time_limit_s: Some(1e-9), progress: None, interrupt: None, flowpipe_always: false, region: None },
+    );
     assert_eq!(r.verdict, Verdict::Unknown, "{}", r.reason);
     assert_eq!(r.unknown.expect("location").why, Why::TimeLimit);
 }
@@ -75,6 +78,8 @@ fn the_report_reads_back() {
         spec: "cart".into(),
         specs: vec!["cart".into()],
         results: vec![block],
+        shard: None,
+        merged: None,
     };
     let text = serde_json::to_string(&doc).expect("serialise");
     let back: hnnc::report::Report = serde_json::from_str(&text).expect("read back");

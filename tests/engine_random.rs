@@ -141,7 +141,7 @@ fn random_closed_loops_stay_inside_their_flowpipes() {
         let res = engine::verify(
             &plan,
             &nets,
-            Options { time_limit_s: Some(5.0), progress: None, interrupt: None, flowpipe_always: false },
+            Options { time_limit_s: Some(5.0), progress: None, interrupt: None, flowpipe_always: false, region: None },
         );
         eprintln!("case {k}: {} in {:.2} s, {} cells", res.verdict, t0.elapsed().as_secs_f64(), res.stats.cells);
         // No unsafe set: the answer is SAFE, or UNKNOWN when the enclosures blow up.

@@ -105,6 +105,7 @@ pub(super) struct BlockOutcome {
 
 fn outcome(spec: &str, ran: Ran) -> FileOutcome {
     let blocks: Vec<BlockOutcome> = ran
+        .blocks
         .into_iter()
         .map(|(plan, b)| BlockOutcome {
             answer: crate::report::answer_text(&plan, &b),

@@ -4,11 +4,13 @@
 //! WINDOW; an interrupted block) and none UNSAFE, 2 a spec has errors.
 
 use super::progress::{Display, ProgressMode};
+use super::shard::ShardArg;
 use super::stdio::{is_dash, spec_name, write_document};
 use super::{EXIT_SPEC_ERRORS, Format, interrupt, print_diagnostics};
 use crate::engine::{self, Progress, Verdict};
 use crate::nn::Network;
 use crate::plan::ReachPlan;
+use crate::report::shard::ShardBlock;
 use crate::report::{self, BlockReport, Report, num};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -58,6 +60,10 @@ pub struct VerifyArgs {
     pub flowpipe_always: bool,
     /// One figure, or one panel per mode (`--panels`).
     pub panels: report::plot::Panels,
+    /// Run only this shard's top-level cells (`docs/distributed.md`).
+    pub shard: Option<ShardArg>,
+    /// Top-level cells per block of a sharded run (default: one per shard).
+    pub shard_cells: Option<usize>,
 }
 
 /// Trajectories sampled for each figure (seed 0, the first ones kept).
@@ -80,8 +86,13 @@ pub(super) struct Prepared {
     pub unmatched: Option<String>,
 }
 
-/// What a run produced for one spec, in source order.
-pub(super) type Ran = Vec<(ReachPlan, BlockReport)>;
+/// What a run produced for one spec, in source order: the blocks' reports, and in a
+/// sharded run the cells this shard ran (a block with none of them is left out of both).
+#[derive(Default)]
+pub(super) struct Ran {
+    pub blocks: Vec<(ReachPlan, BlockReport)>,
+    pub shards: Vec<ShardBlock>,
+}
 
 /// How human text names a block (the table's `block` column).
 pub fn display_name(plan: &ReachPlan) -> String {
@@ -121,7 +132,7 @@ pub(super) fn prepare(spec: &Path, args: &VerifyArgs) -> Result<Prepared, RunErr
 
 /// The time limit a block runs with: `--time-limit`, else its `time limit`, else the
 /// default; `None` for no limit.
-fn limit_of(plan: &ReachPlan, args: &VerifyArgs) -> Option<f64> {
+pub(super) fn limit_of(plan: &ReachPlan, args: &VerifyArgs) -> Option<f64> {
     match args.time_limit {
         Some(TimeLimit::Seconds(s)) => Some(s),
         Some(TimeLimit::None) => None,
@@ -131,6 +142,20 @@ fn limit_of(plan: &ReachPlan, args: &VerifyArgs) -> Option<f64> {
 
 /// Runs one block, with its progress shown on `display`.
 fn run_block(plan: &ReachPlan, nets: &[Network], args: &VerifyArgs, display: &Display) -> BlockReport {
+    let (result, wall) = run_engine(plan, nets, args, display, limit_of(plan, args), None);
+    report::block(plan, &result, wall)
+}
+
+/// The engine on one block (on the top-level cell `region` only, when given) with
+/// `limit` seconds (`None`: no limit); the result and its wall-clock seconds.
+pub(super) fn run_engine(
+    plan: &ReachPlan,
+    nets: &[Network],
+    args: &VerifyArgs,
+    display: &Display,
+    limit: Option<f64>,
+    region: Option<engine::Region<'_>>,
+) -> (engine::BlockResult, f64) {
     let progress = Progress::default();
     let t0 = Instant::now();
     let done = AtomicBool::new(false);
@@ -140,27 +165,36 @@ fn run_block(plan: &ReachPlan, nets: &[Network], args: &VerifyArgs, display: &Di
         }
         let opts = engine::Options {
             // Infinite: no deadline, whatever the block says (`--time-limit none`).
-            time_limit_s: Some(limit_of(plan, args).unwrap_or(f64::INFINITY)),
+            time_limit_s: Some(limit.unwrap_or(f64::INFINITY)),
             progress: Some(&progress),
             interrupt: Some(&interrupt::INTERRUPTED),
             flowpipe_always: args.flowpipe_always,
+            region,
         };
         let r = engine::verify(plan, nets, opts);
         done.store(true, Ordering::Relaxed);
         r
     });
-    report::block(plan, &result, t0.elapsed().as_secs_f64())
+    (result, t0.elapsed().as_secs_f64())
 }
 
 /// The blocks of one spec in source order; after Ctrl-C the blocks not yet started are
 /// left out (the running one ends UNKNOWN, interrupted).
 fn run_spec(prep: &Prepared, args: &VerifyArgs, display: &Display) -> Ran {
-    let mut out = Vec::new();
+    let mut out = Ran::default();
     for (plan, nets) in &prep.blocks {
         if interrupt::interrupted() {
             break;
         }
-        out.push((plan.clone(), run_block(plan, nets, args, display)));
+        match args.shard {
+            None => out.blocks.push((plan.clone(), run_block(plan, nets, args, display))),
+            Some(shard) => {
+                if let Some((block, cells)) = super::shard::run_block(plan, nets, args, display, shard) {
+                    out.blocks.push((plan.clone(), block));
+                    out.shards.push(cells);
+                }
+            }
+        }
     }
     out
 }
@@ -249,6 +283,9 @@ pub fn verify(specs: &[PathBuf], args: &VerifyArgs) -> ExitCode {
         };
         return fail(why);
     }
+    if args.shard.is_some() && args.report.is_none() {
+        return fail("--shard needs --report FILE: the part's report is what `hnnc merge` reads".into());
+    }
     let mut run: Vec<(String, Ran)> = Vec::new();
     let collected = run_all(&preps, args, |i, r| {
         if let (Some(Some(p)), Some(r)) = (preps.get(i), r) {
@@ -258,50 +295,83 @@ pub fn verify(specs: &[PathBuf], args: &VerifyArgs) -> ExitCode {
     if let Err(m) = collected {
         return fail(m);
     }
+    // Every block names the spec as `specs` does.
+    for (spec, r) in &mut run {
+        for (_, b) in &mut r.blocks {
+            b.spec = spec.clone();
+        }
+        for sb in &mut r.shards {
+            sb.spec = spec.clone();
+            sb.cells.iter_mut().for_each(|c| c.report.spec = spec.clone());
+        }
+    }
     if let Some(dir) = &args.plot
-        && let Err(m) = write_plots(run.iter().flat_map(|(_, r)| r), dir, args)
+        && let Err(m) = write_plots(run.iter().flat_map(|(_, r)| &r.blocks), dir, args)
     {
         return fail(m);
     }
-    // With the report on standard output, the human text goes to standard error.
-    let report_on_stdout = args.report.as_deref().is_some_and(is_dash);
-    let text = human_text(run.iter().flat_map(|(_, r)| r).collect());
-    if report_on_stdout {
-        eprint!("{text}");
-    } else {
-        print!("{text}");
-    }
-    let blocks: Vec<&BlockReport> = run.iter().flat_map(|(_, r)| r.iter().map(|(_, b)| b)).collect();
-    let any = |v: &str| blocks.iter().any(|b| b.verdict == v);
-    let code = if any(&Verdict::Unsafe.to_string()) {
-        EXIT_UNSAFE
-    } else if any(&Verdict::Unknown.to_string()) {
-        EXIT_UNKNOWN
-    } else {
-        0
-    };
+    print_text(run.iter().flat_map(|(_, r)| &r.blocks).collect(), args.report.as_deref());
+    let code = exit_code(run.iter().flat_map(|(_, r)| r.blocks.iter().map(|(_, b)| b)));
     if let Some(path) = &args.report {
         let specs: Vec<String> = preps.iter().flatten().map(|p| p.name.clone()).collect();
-        let results = run
-            .into_iter()
-            .flat_map(|(spec, r)| r.into_iter().map(move |(_, b)| BlockReport { spec: spec.clone(), ..b }))
-            .collect();
+        let mut results = Vec::new();
+        let mut cells = Vec::new();
+        for (_, r) in run {
+            results.extend(r.blocks.into_iter().map(|(_, b)| b));
+            cells.extend(r.shards);
+        }
+        let shard = match args.shard {
+            Some(s) => match super::shard::section(&preps, args, s, cells) {
+                Ok(section) => Some(section),
+                Err(m) => return fail(m),
+            },
+            None => None,
+        };
         let doc = Report {
             format: "hnnc-report".into(),
             version: report::REPORT_VERSION,
             spec: specs.first().cloned().unwrap_or_default(),
             specs,
             results,
+            shard,
+            merged: None,
         };
-        let text = match serde_json::to_string_pretty(&doc) {
-            Ok(t) => t,
-            Err(e) => return fail(format!("cannot serialise the report: {e}")),
-        };
-        if let Err(m) = write_document(Some(path), &text) {
+        if let Err(m) = write_report(path, &doc) {
             return fail(m);
         }
     }
     ExitCode::from(code)
+}
+
+/// The exit code of a run from its blocks: [`EXIT_UNSAFE`] if one is UNSAFE, else
+/// [`EXIT_UNKNOWN`] if one is UNKNOWN, else 0.
+pub(super) fn exit_code<'a>(blocks: impl Iterator<Item = &'a BlockReport>) -> u8 {
+    let verdicts: Vec<&str> = blocks.map(|b| b.verdict.as_str()).collect();
+    let any = |v: Verdict| verdicts.contains(&v.to_string().as_str());
+    if any(Verdict::Unsafe) {
+        EXIT_UNSAFE
+    } else if any(Verdict::Unknown) {
+        EXIT_UNKNOWN
+    } else {
+        0
+    }
+}
+
+/// Prints the table and the blocks' lines: on standard output, or on standard error when
+/// the report goes there (`--report -`).
+pub(super) fn print_text(run: Vec<&(ReachPlan, BlockReport)>, report: Option<&Path>) {
+    let text = human_text(run);
+    if report.is_some_and(is_dash) {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
+}
+
+/// Writes a report document to `path` (`-`: standard output).
+pub(super) fn write_report(path: &Path, doc: &Report) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(doc).map_err(|e| format!("cannot serialise the report: {e}"))?;
+    write_document(Some(path), &text)
 }
 
 /// The table, then per block its answer and reason, counterexample and windows.
@@ -345,7 +415,7 @@ pub fn file_stem(plan: &ReachPlan) -> String {
 }
 
 /// Samples [`PLOT_SAMPLES`] trajectories of every block (seed 0) and writes its figure.
-fn write_plots<'a>(
+pub(super) fn write_plots<'a>(
     blocks: impl Iterator<Item = &'a (ReachPlan, BlockReport)>,
     dir: &Path,
     args: &VerifyArgs,

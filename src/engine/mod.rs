@@ -17,6 +17,7 @@ pub mod params;
 pub mod partition;
 pub mod replay;
 pub mod sets;
+pub mod shard;
 #[cfg(test)]
 mod tests;
 
@@ -159,6 +160,22 @@ pub struct Options<'a> {
     /// limit) so the report holds the over-approximation next to it; the counterexample
     /// still decides (`--flowpipe-always`, [`flowpipe_through`]).
     pub flowpipe_always: bool,
+    /// Verify only the initial states of this top-level cell (a sharded run).
+    pub region: Option<Region<'a>>,
+}
+
+/// One top-level cell of a sharded run ([`shard::top_grid`]): the reach sets are computed
+/// for the initial states in `cell` only (a fixed partition shares its pieces out over
+/// the grid). Falsification first searches the whole initial set as an unsharded run does
+/// (the same samples and seed, so the same counterexample): UNSAFE is the block's answer,
+/// wherever its start lies, and every cell finds it at once.
+#[derive(Debug, Clone, Copy)]
+pub struct Region<'a> {
+    /// A box of the analysed plan's states then parameters, inside the initial set's
+    /// outer box.
+    pub cell: &'a [Interval],
+    /// The grid's pieces per state ([`shard::TopGrid::counts`]).
+    pub grid: &'a [usize],
 }
 
 /// A set every enclosure must avoid: an unsafe set, or the avoided set of the expected
@@ -428,7 +445,9 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     // Falsification first: a counterexample settles the block. It is searched for against
     // sets shrunk by a margin, so that its candidates enter the sets by more than rounding.
     let lp = Loop::new(&with_margin(plan), nets).ok();
-    let whole: Vec<Interval> = analysed.setup.initial.iter().map(outer).collect();
+    let initial: Vec<Interval> = analysed.setup.initial.iter().map(outer).collect();
+    // The initial states whose reach sets this run computes.
+    let whole: Vec<Interval> = opts.region.map_or_else(|| initial.clone(), |r| r.cell.to_vec());
     let unconfirmed = std::sync::Mutex::new(None::<(Counterexample, String)>);
     let search = |origin: &[Interval], budget: Budget| -> Option<Counterexample> {
         let lp = lp.as_ref()?;
@@ -452,7 +471,13 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         Partition::Auto => vec![1; whole.len()],
         Partition::Fixed { width } => {
             let n = if width > 0.0 && width <= 1.0 { (1.0 / width).ceil() as usize } else { 1 };
-            whole.iter().map(|b| if cell::splittable(*b) { n.max(1) } else { 1 }).collect()
+            // A top-level cell takes its share of the pieces along each state.
+            let share = |i: usize| opts.region.and_then(|r| r.grid.get(i).copied()).unwrap_or(1).max(1);
+            whole
+                .iter()
+                .enumerate()
+                .map(|(i, b)| if cell::splittable(*b) { n.max(1).div_ceil(share(i)) } else { 1 })
+                .collect()
         }
     };
     let limits = partition::Limits { max_depth: MAX_DEPTH, late_splits: LATE_SPLITS, max_cells: MAX_CELLS };
@@ -464,7 +489,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             flowpipe_through(&ctx, ns, (&whole, &counts), limits, result);
         }
     };
-    if let Some(c) = search(&whole, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
+    if let Some(c) = search(&initial, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
         settle(&mut result, c, &format!("found by sampling {samples} initial states"));
         return result;
     }
@@ -536,6 +561,42 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
 
     result.verdict = Verdict::Safe;
     take_candidate(&mut result);
+    result.windows = plan
+        .setup
+        .windows
+        .iter()
+        .zip(&run.bad)
+        .map(|(w, bad)| w.range.inner().map_or_else(Vec::new, |r| safe_windows(Interval::from_bounds(r.lo, r.hi), bad)))
+        .collect();
+    let windows: Vec<WindowClaim<'_>> = result
+        .windows
+        .iter()
+        .zip(&result.window_sampled)
+        .enumerate()
+        .map(|(window, (certified, sampled))| WindowClaim { window, certified, sampled })
+        .collect();
+    let candidate = result.candidate.as_ref().map(|(c, why)| (c, why.as_str()));
+    result.reason = safe_reason(plan, &windows, candidate);
+    result
+}
+
+/// What a SAFE answer says of one window of the scenario.
+pub struct WindowClaim<'a> {
+    /// The window's index in the scenario.
+    pub window: usize,
+    /// Its certified safe intervals ([`safe_windows`]).
+    pub certified: &'a [[f64; 2]],
+    /// Where sampled trajectories meet its avoided set ([`sampled_window_hits`]).
+    pub sampled: &'a [[f64; 2]],
+}
+
+/// The reason of a SAFE answer: what was proved, per window what was certified, and the
+/// simulated violation the validated replay refuted, if any.
+pub fn safe_reason(
+    plan: &ReachPlan,
+    windows: &[WindowClaim<'_>],
+    candidate: Option<(&Counterexample, &str)>,
+) -> String {
     let mut claims =
         vec![format!("every branch avoids every unsafe set over {} control steps", plan.setup.horizon_steps)];
     if plan.setup.unsafe_sets.iter().any(|s| s.during.is_some()) {
@@ -544,39 +605,32 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     if !plan.setup.reach.is_empty() || !plan.setup.reach_during.is_empty() {
         claims.push("every reach obligation holds".to_string());
     }
-    result.windows = plan
-        .setup
-        .windows
-        .iter()
-        .zip(&run.bad)
-        .map(|(w, bad)| w.range.inner().map_or_else(Vec::new, |r| safe_windows(Interval::from_bounds(r.lo, r.hi), bad)))
-        .collect();
-    for ((w, found), hits) in plan.setup.windows.iter().zip(&result.windows).zip(&result.window_sampled) {
+    for WindowClaim { window, certified, sampled } in windows {
+        let Some(w) = plan.setup.windows.get(*window) else { continue };
         let state = &plan.system.states[w.state].name;
         let range = w.range.outer();
-        claims.push(if found.is_empty() {
+        claims.push(if certified.is_empty() {
             format!(
                 "window `{}`: no safe interval, the enclosures may meet the avoided set for every {state} in [{}, {}]; \
                  {WINDOW_SAMPLES} sampled trajectories meet it at {state} in {}",
                 w.name,
                 num::written(range.lo),
                 num::written(range.hi),
-                if hits.is_empty() { "no sampled point".to_string() } else { num::outward_list(hits) }
+                if sampled.is_empty() { "no sampled point".to_string() } else { num::outward_list(sampled) }
             )
         } else {
             // Certified intervals print rounded inward: the text claims no more than the proof.
-            format!("window `{}`: safe for {state} in {}", w.name, num::inward_list(found))
+            format!("window `{}`: safe for {state} in {}", w.name, num::inward_list(certified))
         });
     }
-    if let Some((c, why)) = &result.candidate {
+    if let Some((c, why)) = candidate {
         claims.push(format!(
             "the simulated violation of `{}` at t = {} s is no counterexample (validated replay: {why})",
             c.unsafe_set,
             num::value(c.at)
         ));
     }
-    result.reason = claims.join("; ");
-    result
+    claims.join("; ")
 }
 
 /// The flowpipe entries of a partition run, sorted by step and branch, for the steps

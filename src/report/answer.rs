@@ -74,12 +74,18 @@ pub fn of(plan: &ReachPlan, verdict: &str, windows: &[[f64; 2]]) -> Answer {
 /// The block's verdict and reason: the engine's, except that a SAFE window query whose
 /// answer is NO WINDOW is UNKNOWN, with a reason that says what was certified instead.
 pub fn verdict(plan: &ReachPlan, r: &BlockResult) -> (Verdict, String) {
+    verdict_of(plan, r.verdict, &r.reason, &r.windows)
+}
+
+/// [`verdict`] from the analysis' verdict and reason and the certified windows of every
+/// window of the scenario.
+pub fn verdict_of(plan: &ReachPlan, analysis: Verdict, reason: &str, windows: &[Vec<[f64; 2]>]) -> (Verdict, String) {
     let Some((w, range)) = plan.settings.expect.as_ref().and_then(window_query) else {
-        return (r.verdict, r.reason.clone());
+        return (analysis, reason.to_string());
     };
-    let certified = r.windows.get(w).map(Vec::as_slice).unwrap_or_default();
-    if r.verdict != Verdict::Safe || !holding(certified, range).is_empty() {
-        return (r.verdict, r.reason.clone());
+    let certified = windows.get(w).map(Vec::as_slice).unwrap_or_default();
+    if analysis != Verdict::Safe || !holding(certified, range).is_empty() {
+        return (analysis, reason.to_string());
     }
     let name = plan.setup.windows.get(w).map(|w| w.name.as_str()).unwrap_or_default();
     let what = match range {
@@ -87,5 +93,5 @@ pub fn verdict(plan: &ReachPlan, r: &BlockResult) -> (Verdict, String) {
         None => format!("no window of `{name}` is certified"),
     };
     let instead = if certified.is_empty() { "none".to_string() } else { num::inward_list(certified) };
-    (Verdict::Unknown, format!("{what}; certified: {instead} (the safety analysis: {})", r.reason))
+    (Verdict::Unknown, format!("{what}; certified: {instead} (the safety analysis: {reason})"))
 }

@@ -7,6 +7,7 @@ pub mod answer;
 /// Rounded numbers in human text live below every stage that writes text.
 pub use crate::numeric::show as num;
 pub mod plot;
+pub mod shard;
 
 use crate::check::model::Expectation;
 use crate::engine::{BlockResult, Verdict, branch_names, mode_names};
@@ -27,6 +28,13 @@ pub struct Report {
     #[serde(default)]
     pub specs: Vec<String>,
     pub results: Vec<BlockReport>,
+    /// A part of a sharded run (`hnnc verify --shard K/N`, `docs/distributed.md`);
+    /// omitted otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<shard::Shard>,
+    /// A report made by `hnnc merge` from parts; omitted otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged: Option<shard::Merged>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -171,17 +179,30 @@ pub fn expect_text(plan: &ReachPlan, e: &Expectation) -> String {
 /// Whether the result matches the expectation: `window [a, b]` needs a certified window
 /// holding `[a, b]`; `no window` holds when no window is certified.
 pub fn met(e: &Expectation, r: &BlockResult) -> bool {
+    met_of(e, r.verdict, &r.windows)
+}
+
+/// [`met`] from the analysis' verdict and the certified windows of every window.
+pub fn met_of(e: &Expectation, verdict: Verdict, windows: &[Vec<[f64; 2]>]) -> bool {
     match e {
-        Expectation::Safe => r.verdict == Verdict::Safe,
-        Expectation::Unsafe => r.verdict == Verdict::Unsafe,
-        Expectation::Unknown => r.verdict == Verdict::Unknown,
-        Expectation::NoWindow { window, holding: None } => r.windows.get(*window).is_none_or(|w| w.is_empty()),
+        Expectation::Safe => verdict == Verdict::Safe,
+        Expectation::Unsafe => verdict == Verdict::Unsafe,
+        Expectation::Unknown => verdict == Verdict::Unknown,
+        Expectation::NoWindow { window, holding: None } => windows.get(*window).is_none_or(|w| w.is_empty()),
         Expectation::NoWindow { window, holding: Some([a, b]) } => {
-            r.windows.get(*window).is_none_or(|ws| !ws.iter().any(|w| w[0] <= *a && *b <= w[1]))
+            windows.get(*window).is_none_or(|ws| !ws.iter().any(|w| w[0] <= *a && *b <= w[1]))
         }
         Expectation::Window { window, lo, hi } => {
-            r.windows.get(*window).is_some_and(|ws| ws.iter().any(|w| w[0] <= *lo && *hi <= w[1]))
+            windows.get(*window).is_some_and(|ws| ws.iter().any(|w| w[0] <= *lo && *hi <= w[1]))
         }
+    }
+}
+
+/// The window a block's report lists: the expectation's, else the scenario's first.
+pub fn reported_window(plan: &ReachPlan) -> usize {
+    match &plan.settings.expect {
+        Some(Expectation::Window { window, .. } | Expectation::NoWindow { window, .. }) => *window,
+        _ => 0,
     }
 }
 
@@ -200,10 +221,7 @@ fn unknown_report(plan: &ReachPlan, u: &crate::engine::Unknown) -> UnknownReport
 /// The report entry of one block.
 pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
     let names = |b: &[usize]| branch_names(plan, b);
-    let window = match &plan.settings.expect {
-        Some(Expectation::Window { window, .. } | Expectation::NoWindow { window, .. }) => *window,
-        _ => 0,
-    };
+    let window = reported_window(plan);
     let mut branches: Vec<&Vec<usize>> = r.flowpipe.iter().map(|e| &e.branch).collect();
     branches.sort();
     branches.dedup();

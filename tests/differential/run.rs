@@ -216,6 +216,7 @@ fn verify_counted(
             progress: None,
             interrupt: None,
             flowpipe_always: false,
+            region: None,
         },
     );
     out.engine_s += t0.elapsed().as_secs_f64();
