@@ -12,7 +12,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 hnnc=$(realpath "${1:-$root/target/release/hnnc}")
 spec=specs/left_turn.hnn
-only=(--only Single)
+only=()
 shards=3
 [ -x "$hnnc" ] || { echo "error: no hnnc binary at $hnnc (cargo build --release)" >&2; exit 2; }
 
@@ -45,6 +45,8 @@ cleanup() {
         for log in "$work"/*.log "$work"/out/*.out; do
             [ -f "$log" ] && { echo "--- $log"; tail -n 30 "$log"; }
         done
+    else
+        rm -rf "$work"
     fi
     exit $rc
 }
@@ -141,6 +143,7 @@ import json, sys
 whole, merged, traj = (json.load(open(p)) for p in sys.argv[1:4])
 job = sys.argv[4]
 assert merged.get("merged", {}).get("count") == 3, "the merged report does not name its 3 shards"
+assert merged["merged"]["parts"] == [0, 1, 2], "the merged report does not list parts 0, 1, 2"
 a, b = whole["results"], merged["results"]
 assert [r["name"] for r in a] == [r["name"] for r in b], "blocks differ"
 code = 1 if any(r["verdict"] == "unsafe" for r in b) else 3 if any(r["verdict"] == "unknown" for r in b) else 0
