@@ -202,6 +202,31 @@ fn highway_merging_windows_merge_to_their_unsharded_answers() {
 }
 
 #[test]
+fn arch_comp_benchmarks_merge_to_their_unsharded_answers() {
+    sharding_keeps_answers("specs/benchmarks/single_pendulum.hnn", &[], &[1, 2, 3, 7]);
+    sharding_keeps_answers("specs/benchmarks/vertical_cas.hnn", &[], &[1, 2, 3, 7]);
+}
+
+#[test]
+fn merge_rejects_a_cell_in_another_shards_part() {
+    let dir = temp_dir("overlap");
+    let a = parts("specs/examples/cart.hnn", &[], 3, &dir);
+    let mut part: Value = read(&a[0]);
+    let theirs: Value = read(&a[1]);
+    // Shard 1's cell copied into shard 0's part: two parts claim it.
+    let cell = theirs["shard"]["blocks"][0]["cells"][0].clone();
+    if let Some(cells) = part["shard"]["blocks"][0]["cells"].as_array_mut() {
+        cells.push(cell);
+    }
+    let crafted = dir.join("crafted.json");
+    let _ = std::fs::write(&crafted, serde_json::to_string(&part).unwrap_or_default());
+    let out = merge(&[crafted, a[1].clone(), a[2].clone()], &[], &dir.join("m.json"));
+    assert_eq!(out.status.code(), Some(2), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cell 1 of block `Feedback on Approach` is not shard 0's cell"), "{err}");
+}
+
+#[test]
 fn merge_rejects_parts_that_are_not_one_run() {
     let dir = temp_dir("reject");
     let spec = "specs/examples/cart.hnn";
@@ -292,4 +317,33 @@ fn a_part_is_a_report_of_its_cells() {
     let text = std::fs::read_to_string(&a[1]).unwrap_or_default();
     let back: Result<hnnc::report::Report, _> = serde_json::from_str(&text);
     assert!(back.is_ok(), "the part does not read back as a report: {:?}", back.err());
+}
+
+#[test]
+fn merge_draws_the_figures_verify_draws() {
+    let dir = temp_dir("plot");
+    let a = parts("specs/examples/cart.hnn", &[], 2, &dir);
+    let figures = dir.join("fig");
+    let out = merge(&a, &["--plot", &p(&figures)], &dir.join("m.json"));
+    assert_eq!(out.status.code(), Some(0), "{}", show(&out));
+    let svg = std::fs::read_to_string(figures.join("Feedback_on_Approach.svg")).unwrap_or_default();
+    assert!(svg.starts_with("<svg") && svg.contains("rect"), "no figure drawn: {}", &svg[..svg.len().min(200)]);
+}
+
+#[test]
+fn a_crafted_part_with_a_recomputed_digest_is_an_error_not_a_panic() {
+    let dir = temp_dir("crafted");
+    let a = parts("specs/examples/cart.hnn", &[], 1, &dir);
+    let text = std::fs::read_to_string(&a[0]).unwrap_or_default();
+    let mut r: hnnc::report::Report = serde_json::from_str(&text).expect("a part reads back");
+    let Some(s) = r.shard.as_mut() else { panic!("no shard field") };
+    // One initial range fewer than states, with a digest that matches again.
+    s.plans[0].setup.initial.pop();
+    s.digest = hnnc::report::shard::digest(s.cells, &s.settings, &s.plans).expect("digest");
+    let crafted = dir.join("crafted.json");
+    let _ = std::fs::write(&crafted, serde_json::to_string(&r).unwrap_or_default());
+    let out = merge(&[crafted], &[], &dir.join("m.json"));
+    assert_eq!(out.status.code(), Some(2), "{}", show(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("holds a plan hnnc cannot use") && !err.contains("panicked"), "{err}");
 }

@@ -42,29 +42,28 @@ pub fn merge(paths: &[PathBuf], args: &MergeArgs) -> ExitCode {
         Ok(p) => p,
         Err(m) => return fail(m),
     };
-    let merged = match combine_parts(&parts, args.partial) {
+    let merged = guarded(|| {
+        let (plans, doc) = combine_parts(&parts, args.partial)?;
+        let run: Vec<(ReachPlan, BlockReport)> = plans.into_iter().zip(doc.results.iter().cloned()).collect();
+        if let Some(dir) = &args.plot {
+            let va = VerifyArgs {
+                axes: args.axes.clone(),
+                panels: args.panels,
+                jobs: args.jobs,
+                plot: Some(dir.clone()),
+                ..VerifyArgs::default()
+            };
+            for (plan, _) in &run {
+                report::plot::parse_axes(plan, args.axes.as_deref()).map_err(|e| format!("`{}`: {e}", plan.label()))?;
+            }
+            write_plots(run.iter(), dir, &va)?;
+        }
+        Ok((run, doc))
+    });
+    let (run, doc) = match merged {
         Ok(m) => m,
         Err(m) => return fail(m),
     };
-    let (plans, doc) = merged;
-    let run: Vec<(ReachPlan, BlockReport)> = plans.into_iter().zip(doc.results.iter().cloned()).collect();
-    if let Some(dir) = &args.plot {
-        let va = VerifyArgs {
-            axes: args.axes.clone(),
-            panels: args.panels,
-            jobs: args.jobs,
-            plot: Some(dir.clone()),
-            ..VerifyArgs::default()
-        };
-        for (plan, _) in &run {
-            if let Err(e) = report::plot::parse_axes(plan, args.axes.as_deref()) {
-                return fail(format!("`{}`: {e}", plan.label()));
-            }
-        }
-        if let Err(m) = write_plots(run.iter(), dir, &va) {
-            return fail(m);
-        }
-    }
     print_text(run.iter().collect(), args.report.as_deref());
     let code = exit_code(doc.results.iter());
     if let Some(path) = &args.report
@@ -73,6 +72,17 @@ pub fn merge(paths: &[PathBuf], args: &MergeArgs) -> ExitCode {
         return fail(m);
     }
     ExitCode::from(code)
+}
+
+/// Runs `f`; a panic (a part's plan that passed the checks of [`plan_shape_error`] and
+/// is inconsistent all the same, which only a crafted file can be) becomes an error
+/// instead of a backtrace.
+fn guarded<T>(f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    std::panic::set_hook(hook);
+    r.unwrap_or_else(|_| Err("a part holds a plan hnnc cannot use (was it written by another hnnc?)".into()))
 }
 
 /// Reads every part; each must be a report of a sharded run whose digest matches what
@@ -105,10 +115,44 @@ fn read_parts(paths: &[PathBuf]) -> Result<Vec<Part>, String> {
         if shard.count == 0 || shard.index >= shard.count {
             return Err(format!("`{path}`: shard {} of {} does not exist", shard.index, shard.count));
         }
+        if !(1..=super::shard::MAX_SHARD_CELLS).contains(&shard.cells) {
+            return Err(format!(
+                "`{path}`: {} top-level cells per block (hnnc makes 1 to {})",
+                shard.cells,
+                super::shard::MAX_SHARD_CELLS
+            ));
+        }
+        if let Some(bad) = shard.plans.iter().find_map(plan_shape_error) {
+            return Err(format!("`{path}` holds a plan hnnc cannot use: {bad}"));
+        }
         parts.push(Part { path, report, shard });
     }
     parts.sort_by_key(|p| p.shard.index);
     Ok(parts)
+}
+
+/// What makes a plan read from a part unusable: lengths and indices that a plan built by
+/// hnnc always has consistent (a part is checked against its digest, but the digest
+/// can be recomputed, so the plans are not trusted further than this).
+fn plan_shape_error(plan: &ReachPlan) -> Option<String> {
+    let ns = plan.system.states.len();
+    let label = plan.label();
+    if plan.setup.initial.len() != ns {
+        return Some(format!("`{label}`: {} initial ranges for {ns} states", plan.setup.initial.len()));
+    }
+    if let Some(w) = plan.setup.windows.iter().find(|w| w.state >= ns) {
+        return Some(format!("`{label}`: window `{}` is over state {} of {ns}", w.name, w.state));
+    }
+    let windows = plan.setup.windows.len();
+    match &plan.settings.expect {
+        Some(crate::check::model::Expectation::Window { window, .. })
+        | Some(crate::check::model::Expectation::NoWindow { window, .. })
+            if *window >= windows =>
+        {
+            Some(format!("`{label}`: its expectation names window {window} of {windows}"))
+        }
+        _ => None,
+    }
 }
 
 /// Checks that the parts make one run and combines every block's cells; the plans and

@@ -311,6 +311,13 @@ pub fn verify(specs: &[PathBuf], args: &VerifyArgs) -> ExitCode {
         return fail(m);
     }
     print_text(run.iter().flat_map(|(_, r)| &r.blocks).collect(), args.report.as_deref());
+    if let Some(s) = args.shard {
+        for sb in run.iter().flat_map(|(_, r)| &r.shards) {
+            let cells: Vec<usize> = sb.cells.iter().map(|c| c.index).collect();
+            let list = report::shard::index_list(&cells);
+            eprintln!("shard {}/{}: `{}`: cells {list} of {}", s.index, s.count, sb.name, sb.total);
+        }
+    }
     let code = exit_code(run.iter().flat_map(|(_, r)| r.blocks.iter().map(|(_, b)| b)));
     if let Some(path) = &args.report {
         let specs: Vec<String> = preps.iter().flatten().map(|p| p.name.clone()).collect();

@@ -449,7 +449,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     // The initial states whose reach sets this run computes.
     let whole: Vec<Interval> = opts.region.map_or_else(|| initial.clone(), |r| r.cell.to_vec());
     let unconfirmed = std::sync::Mutex::new(None::<(Counterexample, String)>);
-    let search = |origin: &[Interval], budget: Budget| -> Option<Counterexample> {
+    let search = |origin: &[Interval], budget: Budget<'_>| -> Option<Counterexample> {
         let lp = lp.as_ref()?;
         let Search { found, unconfirmed: u } =
             falsify_loop(lp, &sampling_box(&analysed, origin), budget, Some(&validate));
@@ -489,7 +489,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             flowpipe_through(&ctx, ns, (&whole, &counts), limits, result);
         }
     };
-    if let Some(c) = search(&initial, Budget { samples, deadline, local_steps: steps(40), ..Budget::default() }) {
+    if let Some(c) = search(
+        &initial,
+        Budget { samples, deadline, stop: opts.interrupt, local_steps: steps(40), ..Budget::default() },
+    ) {
         settle(&mut result, c, &format!("found by sampling {samples} initial states"));
         return result;
     }
@@ -502,7 +505,17 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         return result;
     }
     let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
-        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: steps(40), seed: 1, deadline })
+        search(
+            origin,
+            Budget {
+                samples: CELL_SAMPLES,
+                starts: 4,
+                local_steps: steps(40),
+                seed: 1,
+                deadline,
+                stop: opts.interrupt,
+            },
+        )
     };
     let run = partition::run(&ctx, &whole, &counts, limits, &falsify_cell);
     result.stats = run.stats;
@@ -522,7 +535,14 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         let stopped = stopped_words(&stuck, run.stats);
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
         if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. }) {
-            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: steps(60), seed: 1, deadline };
+            let budget = Budget {
+                samples: samples.max(1024),
+                starts: 8,
+                local_steps: steps(60),
+                seed: 1,
+                deadline,
+                stop: opts.interrupt,
+            };
             if let Some(c) = search(&stuck.cell.origin, budget) {
                 settle(&mut result, c, "found from the initial states of the cell whose enclosure met it");
                 return result;

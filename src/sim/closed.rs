@@ -1305,28 +1305,59 @@ impl Loop {
                 let times = if entering { poly_times(set, &b.poly, h) } else { poly_exit_times(set, &b.poly, h) };
                 let times = super::sets::intersect(&times, &[span]);
                 let Some(&(a, z)) = times.first() else { continue };
+                let poly = &b.poly[..=deg];
+                let at = |tau: f64| -> Vec<f64> {
+                    (0..ns).map(|i| poly.iter().rev().fold(0.0, |acc, c| acc * tau + c[i])).collect()
+                };
+                let violated = |tau: f64, pt: &[f64]| {
+                    (if entering { set.outer_contains(pt) } else { !set.inner_contains(pt) }) && set.active(t + tau)
+                };
+                let mut found = None;
                 for tau in [a + 0.5 * (z - a), a, z] {
-                    for i in 0..ns {
-                        let mut acc = 0.0;
-                        for k in (0..=deg).rev() {
-                            acc = acc * tau + b.poly[k][i];
-                        }
-                        b.pt[i] = acc;
-                    }
-                    if !b.pt.iter().all(|v| v.abs() <= DIVERGED_BOUND) {
-                        diverge(b, l, t + tau);
+                    let pt = at(tau);
+                    if !pt.iter().all(|v| v.abs() <= DIVERGED_BOUND) {
+                        found = Some(Err(tau));
                         break;
                     }
-                    let violated = if entering { set.outer_contains(&b.pt) } else { !set.inner_contains(&b.pt) };
-                    if violated && set.active(t + tau) {
+                    if violated(tau, &pt) {
+                        found = Some(Ok(entry(a, tau, |s| violated(s, &at(s)))));
+                        break;
+                    }
+                }
+                match found {
+                    Some(Err(tau)) => diverge(b, l, t + tau),
+                    Some(Ok(tau)) => {
                         b.status[l] = VIOLATED;
-                        b.violation[l] = Some(Violation { kind, at: t + tau, state: b.pt.clone() });
-                        break;
+                        b.violation[l] = Some(Violation { kind, at: t + tau, state: at(tau) });
                     }
+                    None => {}
                 }
             }
         }
     }
+}
+
+/// The earliest time in `[a, hit]` at which `violated` holds, to the last bits: `hit` is
+/// a confirmed point of a violation interval that starts at `a` (an exact root, where
+/// rounding may not confirm it), so bisection between them finds where the trajectory
+/// enters (the report's `at`: the entry time, not a point inside the interval).
+fn entry(a: f64, hit: f64, violated: impl Fn(f64) -> bool) -> f64 {
+    if violated(a) {
+        return a;
+    }
+    let (mut lo, mut hi) = (a, hit);
+    for _ in 0..64 {
+        let mid = lo + 0.5 * (hi - lo);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if violated(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
 }
 
 /// Lanes whose error sums the RK4 step-size control keeps in registers together.

@@ -11,8 +11,8 @@ use crate::plan::ReachPlan;
 use serde::{Deserialize, Serialize};
 
 /// How hard to look.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Budget {
+#[derive(Debug, Clone, Copy)]
+pub struct Budget<'a> {
     /// Points sampled in the cell (corners, centre, then uniform).
     pub samples: u64,
     /// Local-search starts: the samples of smallest margin.
@@ -20,18 +20,24 @@ pub struct Budget {
     /// Coordinate-descent iterations per start.
     pub local_steps: usize,
     pub seed: u64,
-    /// The search gives up (no counterexample) at this instant, checked per batch.
+    /// The search gives up (no counterexample) at this instant, checked per batch ...
     pub deadline: Option<std::time::Instant>,
+    /// ... or once this flag is set (Ctrl-C, `engine::Options::interrupt`).
+    pub stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
-impl Default for Budget {
-    fn default() -> Budget {
-        Budget { samples: 1024, starts: 4, local_steps: 40, seed: 0, deadline: None }
+impl Default for Budget<'_> {
+    fn default() -> Self {
+        Budget { samples: 1024, starts: 4, local_steps: 40, seed: 0, deadline: None, stop: None }
     }
 }
 
-fn past(deadline: Option<std::time::Instant>) -> bool {
-    deadline.is_some_and(|d| std::time::Instant::now() >= d)
+impl Budget<'_> {
+    /// Whether the search must give up now.
+    fn spent(&self) -> bool {
+        self.deadline.is_some_and(|d| std::time::Instant::now() >= d)
+            || self.stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 /// A trajectory that enters an unsafe set (or misses a reach target), confirmed by plain
@@ -94,7 +100,7 @@ pub fn falsify(
     plan: &ReachPlan,
     nets: &[crate::nn::Network],
     cell: &[[f64; 2]],
-    budget: Budget,
+    budget: Budget<'_>,
 ) -> Option<Counterexample> {
     let lp: Result<Loop, CompileError> = Loop::new(plan, nets);
     falsify_loop(&lp.ok()?, cell, budget, None).found
@@ -103,7 +109,7 @@ pub fn falsify(
 /// [`falsify`] on an already compiled loop. `cell` gives the states' box, optionally
 /// followed by the parameters' (else their whole sampled ranges). With `validate`, a
 /// candidate counts only once it validates; at most [`MAX_VALIDATIONS`] are tried.
-pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Option<&Validator<'_>>) -> Search {
+pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget<'_>, validate: Option<&Validator<'_>>) -> Search {
     let mut search = Search::default();
     let mut tried = 0usize;
     let mut bounds: Vec<(f64, f64)> = cell.iter().map(|c| (c[0], c[1])).collect();
@@ -147,7 +153,7 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Opti
     let mut best: Vec<(f64, u64, Vec<f64>)> = Vec::new();
     let mut first = 0u64;
     while first < budget.samples {
-        if past(budget.deadline) {
+        if budget.spent() {
             return search;
         }
         let n = ((budget.samples - first) as usize).min(LANES);
@@ -182,7 +188,7 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget, validate: Opti
         let (mut x, mut mx) = (p0, m0);
         let mut step: Vec<f64> = (0..dim).map(|j| 0.25 * (bounds[j].1 - bounds[j].0)).collect();
         for _ in 0..budget.local_steps {
-            if past(budget.deadline) {
+            if budget.spent() {
                 return search;
             }
             // Every neighbour x +- step_j e_j, in batches of LANES.

@@ -241,6 +241,25 @@ planner P for B { every 1 s; u = k(x, y) }
 ";
 
 #[test]
+fn a_violation_is_reported_where_the_trajectory_enters() {
+    // x = x0 + t: from x0 = 0 the band [0.3, 0.9] is entered at t = 0.3 exactly (its
+    // midpoint, 0.6, was reported before), and left at 0.9.
+    let spec = format!(
+        "{BOX}
+scenario Band for B {{ initial {{ x = 0; y = 0 }} unsafe band {{ 0.3 <= x <= 0.9 }} horizon 1 s }}
+verify P on Band {{}}
+"
+    );
+    let (_, ps) = plans("entry", &spec, &[("k.json", constant_net(2, 1.0))]);
+    let lp = compile(&ps[0]);
+    let (_, v) = replay(&lp, &[0.0, 0.0]);
+    let v = v.expect("the band is entered");
+    assert!((v.at - 0.3).abs() <= 1e-12, "entered at {}, not 0.3", v.at);
+    // The reported state is in the set: the first confirmed point, not one just before.
+    assert!(v.state[0] >= 0.3 && v.state[0] <= 0.3 + 1e-12, "{:?}", v.state);
+}
+
+#[test]
 fn the_falsifier_finds_a_one_percent_region_and_nothing_in_a_safe_box() {
     // x = x0 + t over 1 s, so the x band is met from x0 >= 0.2; the y band is 1/80 of the
     // box: the violating initial states are 1% of [0, 1]^2, away from corners and centre.
@@ -260,10 +279,10 @@ verify P on Good {{}}
     assert!((frac - 0.01).abs() < 0.001, "{frac}");
     let cell = [[0.0, 1.0], [0.0, 1.0]];
     // With 12 samples, sampling alone (no local search) misses it for this seed...
-    let budget = Budget { samples: 12, starts: 3, local_steps: 0, seed: 9, deadline: None };
+    let budget = Budget { samples: 12, starts: 3, local_steps: 0, seed: 9, deadline: None, stop: None };
     assert_eq!(falsify(&ps[0], &nets, &cell, budget), None);
     // ... and the local search finds it.
-    let budget = Budget { samples: 12, starts: 3, local_steps: 60, seed: 9, deadline: None };
+    let budget = Budget { samples: 12, starts: 3, local_steps: 60, seed: 9, deadline: None, stop: None };
     let c = falsify(&ps[0], &nets, &cell, budget).expect("a counterexample");
     assert_eq!(c.unsafe_set, "spot");
     assert!((0.6..=0.6125).contains(&c.initial[1]) && c.initial[0] >= 0.2 - 1e-9, "{:?}", c.initial);
@@ -276,7 +295,7 @@ verify P on Good {{}}
     let json = serde_json::to_value(&c).unwrap();
     assert!(json.get("unsafe").is_some() && json.get("at").is_some() && json.get("params").is_none());
     // The safe scenario: nothing, even with a large budget.
-    let safe = Budget { samples: 2000, starts: 8, local_steps: 60, seed: 9, deadline: None };
+    let safe = Budget { samples: 2000, starts: 8, local_steps: 60, seed: 9, deadline: None, stop: None };
     assert_eq!(falsify(&ps[1], &nets, &cell, safe), None);
 }
 
@@ -463,7 +482,7 @@ fn a_stiff_plant_is_followed_not_blown_up() {
         assert!(xs[10] < 1e-200, "{xs:?}");
     }
     let nets = load_networks(&ps[0]).unwrap();
-    let budget = Budget { samples: 512, starts: 4, local_steps: 20, seed: 1, deadline: None };
+    let budget = Budget { samples: 512, starts: 4, local_steps: 20, seed: 1, deadline: None, stop: None };
     assert_eq!(falsify(&ps[0], &nets, &[[0.9, 1.0]], budget), None);
 }
 
@@ -508,7 +527,7 @@ fn an_exploding_plant_diverges_and_never_violates() {
         }
         // Diverged lanes are no candidates, and their margin is no attraction.
         let cell: Vec<[f64; 2]> = lp.sample_box.iter().map(|b| [b.0, b.1]).collect();
-        let budget = Budget { samples: 256, starts: 4, local_steps: 10, seed: 2, deadline: None };
+        let budget = Budget { samples: 256, starts: 4, local_steps: 10, seed: 2, deadline: None, stop: None };
         let validate = |_: &Counterexample| -> Result<Proof, String> { panic!("no candidate expected") };
         assert_eq!(falsify_loop(&lp, &cell, budget, Some(&validate)), Search::default());
         let mut b = lp.batch();
