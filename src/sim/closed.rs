@@ -1320,7 +1320,12 @@ impl Loop {
                         break;
                     }
                     if violated(tau, &pt) {
-                        found = Some(Ok(entry(a, tau, |s| violated(s, &at(s)))));
+                        let e = entry(a, tau, |s| violated(s, &at(s)));
+                        // Reported a little past the entry, so that a simulator rounding
+                        // otherwise finds the state in the set too.
+                        let past = e + (z - e) * PAST_ENTRY;
+                        let e = if past > e && past <= tau && violated(past, &at(past)) { past } else { e };
+                        found = Some(Ok(e));
                         break;
                     }
                 }
@@ -1336,6 +1341,10 @@ impl Loop {
         }
     }
 }
+
+/// How far past the entry a violation is reported, as a fraction of the rest of its
+/// interval: far above rounding, far below anything a user reads.
+const PAST_ENTRY: f64 = 1.0 / 1_048_576.0;
 
 /// The earliest time in `[a, hit]` at which `violated` holds, to the last bits: `hit` is
 /// a confirmed point of a violation interval that starts at `a` (an exact root, where

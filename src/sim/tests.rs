@@ -254,9 +254,10 @@ verify P on Band {{}}
     let lp = compile(&ps[0]);
     let (_, v) = replay(&lp, &[0.0, 0.0]);
     let v = v.expect("the band is entered");
-    assert!((v.at - 0.3).abs() <= 1e-12, "entered at {}, not 0.3", v.at);
-    // The reported state is in the set: the first confirmed point, not one just before.
-    assert!(v.state[0] >= 0.3 && v.state[0] <= 0.3 + 1e-12, "{:?}", v.state);
+    // Reported 2^-20 of the rest of the interval (0.6) past the entry: inside the set by
+    // more than rounding, and the entry to within a microsecond.
+    assert!(v.at > 0.3 + 1e-9 && v.at <= 0.3 + 1e-6, "entered at {}, not just after 0.3", v.at);
+    assert!(v.state[0] > 0.3 + 1e-9 && v.state[0] <= 0.3 + 1e-6, "{:?}", v.state);
 }
 
 #[test]
