@@ -119,7 +119,7 @@ pub(super) fn section(
     Ok(Shard { index: shard.index, count: shard.count, cells, digest, settings, plans, blocks })
 }
 
-/// A cell's box as intervals (for tests and `hnnc merge`'s check of the grid).
+/// Whether a part's cell box is exactly the grid's cell (`hnnc merge` checks every cell).
 pub fn boxes_equal(a: &[[f64; 2]], b: &[Interval]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x[0] == y.lo() && x[1] == y.hi())
 }
