@@ -210,7 +210,8 @@ fn arch_comp_benchmarks_merge_to_their_unsharded_answers() {
 #[test]
 fn parameters_disturbances_and_noise_merge_to_their_unsharded_answers() {
     // A parameter range is cut like a state (the grid is over states, then parameters).
-    for spec in ["tests/engine/param_timed.hnn", "tests/engine/disturbance_signal.hnn", "tests/engine/noise_input.hnn"] {
+    for spec in ["tests/engine/param_timed.hnn", "tests/engine/disturbance_signal.hnn", "tests/engine/noise_input.hnn"]
+    {
         sharding_keeps_answers(spec, &[], &[1, 2, 3, 7]);
     }
 }
