@@ -37,8 +37,9 @@ for n in $ns; do
     dir=$work/n$n
     mkdir -p "$dir"
     t0=$(now)
-    seq 0 $((n - 1)) | parallel -j "$jobs" "$hnnc" verify "$spec" --shard "{}/$n" --jobs 1 --progress none \
-        --report "$dir/part-{}.json" "$@" ">/dev/null" || true
+    # parallel hands its command to a shell: the options are quoted for it (`--only "P on S"`).
+    seq 0 $((n - 1)) | parallel -j "$jobs" "$(printf '%q ' "$hnnc" verify "$spec")" --shard "{}/$n" --jobs 1 \
+        --progress none --report "$dir/part-{}.json" "$(printf '%q ' "$@")" ">/dev/null 2>&1" || true
     "$hnnc" merge "$dir"/part-*.json --report "$dir/merged.json" >/dev/null || true
     t1=$(now)
     got=$(answers "$dir/merged.json")
