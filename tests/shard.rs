@@ -296,7 +296,7 @@ fn a_partial_merge_names_the_missing_cells() {
 
 #[test]
 fn shard_arguments_are_checked() {
-    for bad in ["3/3", "1", "a/2", "0/0", "-1/2"] {
+    for bad in ["3/3", "1", "a/2", "0/0", "-1/2", "0/4097", "0/18446744073709551615", "0/99999999999999999999"] {
         let o = hnnc(&["verify", "specs/examples/cart.hnn", "--shard", bad, "--report", "/dev/null"]);
         assert_eq!(o.status.code(), Some(2), "--shard {bad}: {}", show(&o));
     }

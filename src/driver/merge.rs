@@ -115,6 +115,13 @@ fn read_parts(paths: &[PathBuf]) -> Result<Vec<Part>, String> {
         if shard.count == 0 || shard.index >= shard.count {
             return Err(format!("`{path}`: shard {} of {} does not exist", shard.index, shard.count));
         }
+        if shard.count > super::shard::MAX_SHARD_CELLS {
+            return Err(format!(
+                "`{path}`: {} shards (hnnc makes at most {})",
+                shard.count,
+                super::shard::MAX_SHARD_CELLS
+            ));
+        }
         if !(1..=super::shard::MAX_SHARD_CELLS).contains(&shard.cells) {
             return Err(format!(
                 "`{path}`: {} top-level cells per block (hnnc makes 1 to {})",

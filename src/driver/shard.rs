@@ -28,6 +28,9 @@ pub fn parse_shard(s: &str) -> Result<ShardArg, String> {
     if count == 0 || index >= count {
         return Err(bad());
     }
+    if count > MAX_SHARD_CELLS {
+        return Err(format!("--shard takes at most {MAX_SHARD_CELLS} shards, got {count}"));
+    }
     Ok(ShardArg { index, count })
 }
 
