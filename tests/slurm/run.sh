@@ -73,7 +73,7 @@ node=$(slurmd -C | head -n 1 | sed 's/ UpTime=.*//')
 mkdir -p "$work/state" "$work/spool"
 cat >"$work/slurm.conf" <<CONF
 ClusterName=hnnc-test
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
