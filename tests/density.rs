@@ -5,13 +5,13 @@
 
 mod common;
 
+use common::hnnc;
 use hnnc::plan::ReachPlan;
 use hnnc::report::plot::density::{self, Density, VIOLATOR};
 use hnnc::report::plot::{self, Axis};
 use hnnc::sim::{BlockStats, Loop, Sampler, load_networks};
 use resvg::{tiny_skia, usvg};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// x stays where it starts (a horizontal line over time); y drifts into `beyond` for half
 /// of the samples.
@@ -163,10 +163,6 @@ fn the_figure_does_not_depend_on_the_thread_count() {
         assert!(a == b, "{} on {}: the SVG differs", plan.planner, plan.scenario);
         parse_and_render(&a, &dir.join(format!("{}_on_{}.svg", plan.planner, plan.scenario)));
     }
-}
-
-fn hnnc(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(common::root()).output().unwrap()
 }
 
 #[test]

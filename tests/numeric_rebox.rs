@@ -8,6 +8,8 @@
 
 #![allow(clippy::needless_range_loop)] // small dense matrices indexed by row and column
 
+mod numeric_common;
+
 use hnnc::numeric::taylor::{absorb, rebox};
 use hnnc::numeric::{Interval, TaylorModel};
 use proptest::prelude::*;
@@ -30,29 +32,9 @@ fn linear(models: &[TaylorModel]) -> (Vec<f64>, Vec<Vec<f64>>) {
     (c, a)
 }
 
-/// `y` with `a y = b` (Gaussian elimination with partial pivoting); `None` when singular.
+/// `y` with `a y = b`; `None` when singular.
 fn solve(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
-    let d = b.len();
-    let mut m: Vec<Vec<f64>> = a.iter().zip(b).map(|(r, v)| r.iter().copied().chain([*v]).collect()).collect();
-    for c in 0..d {
-        let p = (c..d).max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))?;
-        m.swap(c, p);
-        if m[c][c].abs() < 1e-300 {
-            return None;
-        }
-        for r in c + 1..d {
-            let f = m[r][c] / m[c][c];
-            for k in c..=d {
-                m[r][k] -= f * m[c][k];
-            }
-        }
-    }
-    let mut x = vec![0.0; d];
-    for r in (0..d).rev() {
-        let s: f64 = (r + 1..d).map(|k| m[r][k] * x[k]).sum();
-        x[r] = (m[r][d] - s) / m[r][r];
-    }
-    Some(x)
+    numeric_common::solve_augmented(a.iter().zip(b).map(|(r, v)| r.iter().copied().chain([*v]).collect()).collect())
 }
 
 fn models_of(d: usize, a: &[f64], quad: &[f64], rad: &[f64]) -> Vec<TaylorModel> {

@@ -6,6 +6,8 @@
 
 #![allow(clippy::needless_range_loop)] // small dense matrices indexed by row and column
 
+mod numeric_common;
+
 use hnnc::numeric::taylor::shrink_wrap;
 use hnnc::numeric::{Interval, TaylorModel};
 use proptest::prelude::*;
@@ -36,36 +38,12 @@ fn newton(models: &[TaylorModel], target: &[f64], start: &[f64]) -> Option<Vec<f
         for i in 0..d {
             jac[i][d] = f[i];
         }
-        let step = solve(jac)?;
+        let step = numeric_common::solve_augmented(jac)?;
         for k in 0..d {
             w[k] -= step[k];
         }
     }
     None
-}
-
-/// Solves the augmented system `[J | f]` by Gaussian elimination with partial pivoting.
-fn solve(mut m: Vec<Vec<f64>>) -> Option<Vec<f64>> {
-    let d = m.len();
-    for c in 0..d {
-        let p = (c..d).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
-        m.swap(c, p);
-        if m[c][c].abs() < 1e-300 {
-            return None;
-        }
-        for r in c + 1..d {
-            let f = m[r][c] / m[c][c];
-            for k in c..=d {
-                m[r][k] -= f * m[c][k];
-            }
-        }
-    }
-    let mut x = vec![0.0; d];
-    for r in (0..d).rev() {
-        let s: f64 = (r + 1..d).map(|k| m[r][k] * x[k]).sum();
-        x[r] = (m[r][d] - s) / m[r][r];
-    }
-    Some(x)
 }
 
 fn model_strategy() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>, Vec<f64>, u64)> {

@@ -4,20 +4,12 @@
 
 mod common;
 
+use common::hnnc;
 use hnnc::plan::PlanFile;
 use hnnc::report::Report;
 use hnnc::report::plot::{self, Axis};
 use resvg::{tiny_skia, usvg};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hnnc(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(common::root()).output();
-    match out {
-        Ok(o) => o,
-        Err(e) => panic!("cannot run hnnc: {e}"),
-    }
-}
 
 /// A fresh folder under the target directory (kept after the run, to look at).
 fn out_dir(name: &str) -> PathBuf {

@@ -5,17 +5,10 @@
 
 mod common;
 
+use common::hnnc;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hnnc(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(common::root()).output();
-    match out {
-        Ok(o) => o,
-        Err(e) => panic!("cannot run hnnc: {e}"),
-    }
-}
+use std::process::Output;
 
 fn show(o: &Output) -> String {
     format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))

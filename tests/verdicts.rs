@@ -6,16 +6,10 @@
 
 mod common;
 
+use common::hnnc;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hnnc(args: &[&str]) -> Output {
-    match Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(common::root()).output() {
-        Ok(o) => o,
-        Err(e) => panic!("cannot run hnnc: {e}"),
-    }
-}
+use std::process::Output;
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hnnc-verdicts-{name}-{}", std::process::id()));

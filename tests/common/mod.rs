@@ -9,6 +9,14 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Runs the built `hnnc` from the project root.
+pub fn hnnc(args: &[&str]) -> std::process::Output {
+    match std::process::Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(root()).output() {
+        Ok(o) => o,
+        Err(e) => panic!("cannot run hnnc {args:?}: {e}"),
+    }
+}
+
 /// Options with the project's own stdlib.
 pub fn options() -> Options {
     Options { stdlib: Some(root().join("stdlib")), ..Options::default() }

@@ -89,3 +89,29 @@ pub fn rk4(f: &dyn Fn(&[f64]) -> Vec<f64>, x0: &[f64], t: f64, n: usize) -> Vec<
     }
     x
 }
+
+/// Solves the augmented system `[A | b]` (one row per equation) by Gaussian elimination
+/// with partial pivoting, in plain `f64`; `None` when it is singular.
+#[allow(clippy::needless_range_loop)] // small dense matrices indexed by row and column
+pub fn solve_augmented(mut m: Vec<Vec<f64>>) -> Option<Vec<f64>> {
+    let d = m.len();
+    for c in 0..d {
+        let p = (c..d).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        m.swap(c, p);
+        if m[c][c].abs() < 1e-300 {
+            return None;
+        }
+        for r in c + 1..d {
+            let f = m[r][c] / m[c][c];
+            for k in c..=d {
+                m[r][k] -= f * m[c][k];
+            }
+        }
+    }
+    let mut x = vec![0.0; d];
+    for r in (0..d).rev() {
+        let s: f64 = (r + 1..d).map(|k| m[r][k] * x[k]).sum();
+        x[r] = (m[r][d] - s) / m[r][r];
+    }
+    Some(x)
+}
