@@ -349,3 +349,33 @@ fn a_crafted_part_with_a_recomputed_digest_is_an_error_not_a_panic() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("holds a plan hnnc cannot use") && !err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn parts_of_several_specs_merge_block_by_block() {
+    // Plans are numbered across the specs: the second spec's blocks follow the first's.
+    let dir = temp_dir("specs");
+    let specs = ["specs/examples/cart.hnn", "specs/benchmarks/single_pendulum.hnn"];
+    let parts: Vec<PathBuf> = (0..2)
+        .map(|k| {
+            let part = dir.join(format!("part-{k}.json"));
+            let (shard, report) = (format!("{k}/2"), p(&part));
+            let out =
+                hnnc(&["verify", specs[0], specs[1], "--shard", &shard, "--progress", "none", "--report", &report]);
+            assert!(matches!(out.status.code(), Some(0 | 1 | 3)), "{}", show(&out));
+            part
+        })
+        .collect();
+    let path = dir.join("m.json");
+    let out = merge(&parts, &[], &path);
+    let m = read(&path);
+    let whole_path = dir.join("whole.json");
+    let w = hnnc(&["verify", specs[0], specs[1], "--progress", "none", "--report", &p(&whole_path)]);
+    assert_eq!(out.status.code(), w.status.code(), "{}", show(&out));
+    let one = read(&whole_path);
+    let names = |r: &Value, key: &str| -> Vec<Value> {
+        r["results"].as_array().into_iter().flatten().map(|b| b[key].clone()).collect()
+    };
+    for key in ["spec", "name", "verdict", "answer"] {
+        assert_eq!(names(&m, key), names(&one, key), "merged `{key}` of two specs");
+    }
+}

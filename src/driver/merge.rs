@@ -74,6 +74,11 @@ pub fn merge(paths: &[PathBuf], args: &MergeArgs) -> ExitCode {
     ExitCode::from(code)
 }
 
+/// Whether a part's cell box is exactly the grid's cell.
+fn boxes_equal(a: &[[f64; 2]], b: &[crate::numeric::Interval]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x[0] == y.lo() && x[1] == y.hi())
+}
+
 /// Runs `f`; a panic (a part's plan that passed the checks of [`plan_shape_error`] and
 /// is inconsistent all the same, which only a crafted file can be) becomes an error
 /// instead of a backtrace.
@@ -232,7 +237,7 @@ fn merge_block(
                 let Some(cell) = grid.cells.get(c.index) else {
                     return Err(format!("`{}`: block `{name}` has no cell {} (it has {total})", p.path, c.index));
                 };
-                if owner(c.index, shard.count) != p.shard.index || !super::shard::boxes_equal(&c.bounds, cell) {
+                if owner(c.index, shard.count) != p.shard.index || !boxes_equal(&c.bounds, cell) {
                     return Err(format!(
                         "`{}`: cell {} of block `{name}` is not shard {}'s cell (it belongs to shard {})",
                         p.path,

@@ -7,7 +7,6 @@ use super::progress::Display;
 use super::verify::{Prepared, TimeLimit, VerifyArgs, limit_of, run_engine};
 use crate::engine::{Region, shard::owner, shard::top_grid};
 use crate::nn::Network;
-use crate::numeric::Interval;
 use crate::plan::ReachPlan;
 use crate::report::shard::{Missing, Shard, ShardBlock, ShardCell, ShardSettings, combine, digest};
 use crate::report::{self, BlockReport};
@@ -56,6 +55,13 @@ pub(super) fn settings(args: &VerifyArgs) -> ShardSettings {
     }
 }
 
+/// Where a block stands in the run: its spec as the report names it, and the index of its
+/// plan among every spec's blocks.
+pub(super) struct Placed<'a> {
+    pub spec: &'a str,
+    pub plan: usize,
+}
+
 /// Runs shard `shard`'s cells of one block, one after another, within the block's time
 /// limit together; `None` when none of the block's cells is this shard's. After Ctrl-C
 /// the cells not started are left out (the part then does not cover them).
@@ -65,6 +71,7 @@ pub(super) fn run_block(
     args: &VerifyArgs,
     display: &Display,
     shard: ShardArg,
+    at: Placed<'_>,
 ) -> Option<(BlockReport, ShardBlock)> {
     let grid = top_grid(plan, cells_wanted(args, shard));
     let mine: Vec<usize> = (0..grid.cells.len()).filter(|i| owner(*i, shard.count) == shard.index).collect();
@@ -91,15 +98,14 @@ pub(super) fn run_block(
             analysis: result.verdict.to_string(),
             windows: result.windows.clone(),
             window_sampled: result.window_sampled.clone(),
-            report: report::block(plan, &result, wall),
+            report: BlockReport { spec: at.spec.to_string(), ..report::block(plan, &result, wall) },
         });
     }
     let total = grid.cells.len();
     let refs: Vec<&ShardCell> = cells.iter().collect();
     let block = combine(plan, total, &refs, &missing);
-    // `plan` is set by `section`, which knows every block of the run.
     let sb =
-        ShardBlock { plan: 0, spec: plan.source.file.clone(), name: plan.label(), grid: grid.counts, total, cells };
+        ShardBlock { plan: at.plan, spec: at.spec.to_string(), name: plan.label(), grid: grid.counts, total, cells };
     Some((block, sb))
 }
 
@@ -108,23 +114,14 @@ pub(super) fn section(
     preps: &[Option<Prepared>],
     args: &VerifyArgs,
     shard: ShardArg,
-    mut blocks: Vec<ShardBlock>,
+    blocks: Vec<ShardBlock>,
 ) -> Result<Shard, String> {
-    let named: Vec<(&str, &ReachPlan)> =
-        preps.iter().flatten().flat_map(|p| p.blocks.iter().map(|(plan, _)| (p.name.as_str(), plan))).collect();
-    for b in &mut blocks {
-        b.plan = named.iter().position(|(spec, plan)| *spec == b.spec && plan.label() == b.name).unwrap_or(usize::MAX);
-    }
-    let plans: Vec<ReachPlan> = named.iter().map(|(_, plan)| (*plan).clone()).collect();
+    let plans: Vec<ReachPlan> =
+        preps.iter().flatten().flat_map(|p| p.blocks.iter().map(|(plan, _)| plan.clone())).collect();
     let cells = cells_wanted(args, shard);
     let settings = settings(args);
     let digest = digest(cells, &settings, &plans)?;
     Ok(Shard { index: shard.index, count: shard.count, cells, digest, settings, plans, blocks })
-}
-
-/// Whether a part's cell box is exactly the grid's cell (`hnnc merge` checks every cell).
-pub fn boxes_equal(a: &[[f64; 2]], b: &[Interval]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x[0] == y.lo() && x[1] == y.hi())
 }
 
 /// Most top-level cells per block (each is a whole engine run).

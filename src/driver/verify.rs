@@ -180,16 +180,19 @@ pub(super) fn run_engine(
 
 /// The blocks of one spec in source order; after Ctrl-C the blocks not yet started are
 /// left out (the running one ends UNKNOWN, interrupted).
-fn run_spec(prep: &Prepared, args: &VerifyArgs, display: &Display) -> Ran {
+/// `first` is the index of the spec's first block among every spec's blocks (a sharded
+/// run's parts number the plans so).
+fn run_spec(prep: &Prepared, first: usize, args: &VerifyArgs, display: &Display) -> Ran {
     let mut out = Ran::default();
-    for (plan, nets) in &prep.blocks {
+    for (j, (plan, nets)) in prep.blocks.iter().enumerate() {
         if interrupt::interrupted() {
             break;
         }
         match args.shard {
             None => out.blocks.push((plan.clone(), run_block(plan, nets, args, display))),
             Some(shard) => {
-                if let Some((block, cells)) = super::shard::run_block(plan, nets, args, display, shard) {
+                let at = super::shard::Placed { spec: &prep.name, plan: first + j };
+                if let Some((block, cells)) = super::shard::run_block(plan, nets, args, display, shard, at) {
                     out.blocks.push((plan.clone(), block));
                     out.shards.push(cells);
                 }
@@ -222,7 +225,8 @@ pub(super) fn run_all(
         s.spawn(move || {
             pool.install(|| {
                 preps.par_iter().enumerate().for_each_with(tx, |tx, (i, p)| {
-                    let _ = tx.send((i, p.as_ref().map(|p| run_spec(p, args, display))));
+                    let first = preps[..i].iter().flatten().map(|p| p.blocks.len()).sum();
+                    let _ = tx.send((i, p.as_ref().map(|p| run_spec(p, first, args, display))));
                 })
             })
         });
@@ -299,10 +303,6 @@ pub fn verify(specs: &[PathBuf], args: &VerifyArgs) -> ExitCode {
     for (spec, r) in &mut run {
         for (_, b) in &mut r.blocks {
             b.spec = spec.clone();
-        }
-        for sb in &mut r.shards {
-            sb.spec = spec.clone();
-            sb.cells.iter_mut().for_each(|c| c.report.spec = spec.clone());
         }
     }
     if let Some(dir) = &args.plot
