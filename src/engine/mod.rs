@@ -489,10 +489,9 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
             flowpipe_through(&ctx, ns, (&whole, &counts), limits, result);
         }
     };
-    if let Some(c) = search(
-        &initial,
-        Budget { samples, deadline, stop: opts.interrupt, local_steps: steps(40), ..Budget::default() },
-    ) {
+    // Every search stops at the deadline and on Ctrl-C.
+    let limited = Budget { deadline, stop: opts.interrupt, ..Budget::default() };
+    if let Some(c) = search(&initial, Budget { samples, local_steps: steps(40), ..limited }) {
         settle(&mut result, c, &format!("found by sampling {samples} initial states"));
         return result;
     }
@@ -505,17 +504,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         return result;
     }
     let falsify_cell = |origin: &[Interval]| -> Option<Counterexample> {
-        search(
-            origin,
-            Budget {
-                samples: CELL_SAMPLES,
-                starts: 4,
-                local_steps: steps(40),
-                seed: 1,
-                deadline,
-                stop: opts.interrupt,
-            },
-        )
+        search(origin, Budget { samples: CELL_SAMPLES, starts: 4, local_steps: steps(40), seed: 1, ..limited })
     };
     let run = partition::run(&ctx, &whole, &counts, limits, &falsify_cell);
     result.stats = run.stats;
@@ -535,14 +524,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         let stopped = stopped_words(&stuck, run.stats);
         // A counterexample near the stuck cell turns UNKNOWN into UNSAFE.
         if matches!(f.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. }) {
-            let budget = Budget {
-                samples: samples.max(1024),
-                starts: 8,
-                local_steps: steps(60),
-                seed: 1,
-                deadline,
-                stop: opts.interrupt,
-            };
+            let budget = Budget { samples: samples.max(1024), starts: 8, local_steps: steps(60), seed: 1, ..limited };
             if let Some(c) = search(&stuck.cell.origin, budget) {
                 settle(&mut result, c, "found from the initial states of the cell whose enclosure met it");
                 return result;
