@@ -8,6 +8,7 @@ use super::prog::{CompileError, LANES};
 use super::run::{replay, violated_set};
 use super::sample::Sampler;
 use crate::plan::ReachPlan;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// How hard to look.
@@ -89,6 +90,10 @@ pub struct Search {
     pub unconfirmed: Option<(Counterexample, String)>,
 }
 
+/// Sample batches of [`LANES`] trajectories run in parallel between two reads of the
+/// results (and checks of the deadline).
+const SAMPLE_ROUND: usize = 8;
+
 /// Candidates one search validates at most (each validation is a validated replay).
 pub const MAX_VALIDATIONS: usize = 2;
 
@@ -147,89 +152,116 @@ pub fn falsify_loop(lp: &Loop, cell: &[[f64; 2]], budget: Budget<'_>, validate: 
     };
     let sampler = Sampler::with_signals(bounds.clone(), budget.seed, lp.signals.offset);
     let dim = sampler.dim();
-    let mut b = lp.batch();
-    let mut starts = vec![0.0; LANES * dim];
     // (margin, sample index, point) of the best samples.
     let mut best: Vec<(f64, u64, Vec<f64>)> = Vec::new();
     let mut first = 0u64;
+    // The samples run in rounds of SAMPLE_ROUND batches, in parallel; each round's results
+    // are then read in sample order, so the search does not depend on the threads.
     while first < budget.samples {
         if budget.spent() {
             return search;
         }
-        let n = ((budget.samples - first) as usize).min(LANES);
-        for l in 0..n {
-            sampler.point(first + l as u64, &mut starts[l * dim..(l + 1) * dim]);
-        }
-        lp.run(&mut b, &starts[..n * dim], n, true, None);
-        for l in 0..n {
-            let p = &starts[l * dim..(l + 1) * dim];
-            if b.status[l] == VIOLATED && consider(p, &mut search) {
+        let round = (budget.samples - first).min((SAMPLE_ROUND * LANES) as u64);
+        let points: Vec<Vec<f64>> = (first..first + round)
+            .map(|i| {
+                let mut p = vec![0.0; dim];
+                sampler.point(i, &mut p);
+                p
+            })
+            .collect();
+        for (l, (p, (status, m))) in points.iter().zip(run_all(lp, &points)).enumerate() {
+            if status == VIOLATED && consider(p, &mut search) {
                 return search;
             }
             // A diverged trajectory is neither a candidate nor a start (its margin means
             // nothing).
-            if b.status[l] == DIVERGED {
+            if status == DIVERGED {
                 continue;
             }
-            let m = b.rob[l];
             if best.len() < budget.starts.max(1) || best.last().is_some_and(|w| m < w.0) {
-                best.push((m, first + l as u64, p.to_vec()));
+                best.push((m, first + l as u64, p.clone()));
                 best.sort_by(|a, c| a.0.total_cmp(&c.0).then(a.1.cmp(&c.1)));
                 best.truncate(budget.starts.max(1));
             }
         }
-        first += n as u64;
+        first += round;
     }
     let free: Vec<usize> = sampler.free_axes().to_vec();
     if free.is_empty() {
         return search;
     }
-    for (m0, _, p0) in best.into_iter().take(budget.starts) {
-        let (mut x, mut mx) = (p0, m0);
-        let mut step: Vec<f64> = (0..dim).map(|j| 0.25 * (bounds[j].1 - bounds[j].0)).collect();
-        for _ in 0..budget.local_steps {
-            if budget.spent() {
-                return search;
-            }
-            // Every neighbour x +- step_j e_j, in batches of LANES.
-            let cands: Vec<Vec<f64>> = free
-                .iter()
-                .flat_map(|&j| [-1.0, 1.0].map(|s| (j, s)))
-                .map(|(j, s)| {
-                    let mut y = x.clone();
-                    y[j] = (y[j] + s * step[j]).clamp(bounds[j].0, bounds[j].1);
+    // Coordinate descent from every start at once: one iteration runs the neighbours
+    // x +- step_j e_j of every start together (a batch runs LANES trajectories whatever
+    // their number), read start by start.
+    struct Descent {
+        x: Vec<f64>,
+        margin: f64,
+        step: Vec<f64>,
+    }
+    let mut descents: Vec<Descent> = best
+        .into_iter()
+        .take(budget.starts)
+        .map(|(margin, _, x)| Descent { x, margin, step: bounds.iter().map(|b| 0.25 * (b.1 - b.0)).collect() })
+        .collect();
+    for _ in 0..budget.local_steps {
+        if budget.spent() {
+            return search;
+        }
+        let cands: Vec<Vec<f64>> = descents
+            .iter()
+            .flat_map(|d| {
+                free.iter().flat_map(|&j| [-1.0, 1.0].map(|s| (j, s))).map(|(j, s)| {
+                    let mut y = d.x.clone();
+                    y[j] = (y[j] + s * d.step[j]).clamp(bounds[j].0, bounds[j].1);
                     y
                 })
-                .collect();
-            let mut improved: Option<(f64, Vec<f64>)> = None;
-            for chunk in cands.chunks(LANES) {
-                for (l, y) in chunk.iter().enumerate() {
-                    starts[l * dim..(l + 1) * dim].copy_from_slice(y);
+            })
+            .collect();
+        let ran = run_all(lp, &cands);
+        let per = 2 * free.len();
+        for (d, (ys, rs)) in descents.iter_mut().zip(cands.chunks(per).zip(ran.chunks(per))) {
+            let mut improved: Option<(f64, &Vec<f64>)> = None;
+            for (y, &(status, m)) in ys.iter().zip(rs) {
+                if status == VIOLATED && consider(y, &mut search) {
+                    return search;
                 }
-                lp.run(&mut b, &starts[..chunk.len() * dim], chunk.len(), true, None);
-                for (l, y) in chunk.iter().enumerate() {
-                    if b.status[l] == VIOLATED && consider(y, &mut search) {
-                        return search;
-                    }
-                    if b.status[l] == DIVERGED {
-                        continue;
-                    }
-                    let m = b.rob[l];
-                    if m < improved.as_ref().map_or(mx, |i| i.0) {
-                        improved = Some((m, y.clone()));
-                    }
+                if status == DIVERGED {
+                    continue;
+                }
+                if m < improved.map_or(d.margin, |i| i.0) {
+                    improved = Some((m, y));
                 }
             }
             match improved {
                 Some((m, y)) => {
-                    mx = m;
-                    x = y;
+                    d.margin = m;
+                    d.x = y.clone();
                 }
-                None => step.iter_mut().for_each(|s| *s *= 0.5),
+                None => d.step.iter_mut().for_each(|s| *s *= 0.5),
             }
         }
     }
     search
+}
+
+/// Runs every start (with robustness), in batches of [`LANES`] spread over the threads:
+/// per start its status and margin, in the order of `points`.
+fn run_all(lp: &Loop, points: &[Vec<f64>]) -> Vec<(u8, f64)> {
+    let dim = points.first().map_or(0, Vec::len);
+    points
+        .par_chunks(LANES)
+        .map_init(
+            || (lp.batch(), vec![0.0; LANES * dim]),
+            |(b, starts), chunk| {
+                for (l, p) in chunk.iter().enumerate() {
+                    starts[l * dim..(l + 1) * dim].copy_from_slice(p);
+                }
+                lp.run(b, &starts[..chunk.len() * dim], chunk.len(), true, None);
+                (0..chunk.len()).map(|l| (b.status[l], b.rob[l])).collect::<Vec<_>>()
+            },
+        )
+        .flatten()
+        .collect()
 }
 
 /// Plain re-simulation of one start; the counterexample only if it violates again.
