@@ -238,3 +238,34 @@ proptest! {
         }
     }
 }
+
+/// The coefficient rounding of products (bounded a priori, `Accumulated`) and of scalar
+/// multiples (exactly) is in the remainder: the exact products of `0.1 + 0.3 z` and
+/// `0.7 - 0.9 z` (and of their square by 1/3) are not doubles, and without the remainder
+/// the model misses them at `z = +-1`.
+#[test]
+fn products_carry_their_coefficient_rounding() {
+    let a = TaylorModel::constant(1, 4, Interval::point(0.1))
+        .unwrap()
+        .add(&TaylorModel::variable(1, 4, 0).unwrap().mul_scalar(0.3))
+        .unwrap();
+    let b = TaylorModel::constant(1, 4, Interval::point(0.7))
+        .unwrap()
+        .sub(&TaylorModel::variable(1, 4, 0).unwrap().mul_scalar(0.9))
+        .unwrap();
+    let third = 1.0 / 3.0;
+    let prod = a.mul(&b).unwrap();
+    let scaled = prod.mul(&prod).unwrap().mul_scalar(third);
+    let mut missed = 0;
+    for z in [-1.0, 1.0] {
+        let ae = big(0.1).add(&big(0.3).mul_full_prec(&big(z)), P, RM);
+        let be = big(0.7).sub(&big(0.9).mul_full_prec(&big(z)), P, RM);
+        let pe = ae.mul_full_prec(&be);
+        let se = pe.mul_full_prec(&pe).mul_full_prec(&big(third));
+        assert!(contains_big(prod.eval_point(&[z]), &pe), "a b at z = {z}");
+        assert!(contains_big(scaled.eval_point(&[z]), &se), "(a b)^2 / 3 at z = {z}");
+        missed += usize::from(!contains_big(prod.with_remainder(Interval::ZERO).eval_point(&[z]), &pe));
+        missed += usize::from(!contains_big(scaled.with_remainder(Interval::ZERO).eval_point(&[z]), &se));
+    }
+    assert!(missed > 0, "the exact values are doubles: the test cannot fail");
+}

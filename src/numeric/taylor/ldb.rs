@@ -11,58 +11,70 @@
 //! stays in the shrunk box. Every box's lower bound `q0 - sum |a_j| + lo(H) + lo(E)` is a
 //! lower bound of `min p`. All quantities are computed with outward rounding.
 
-use super::monomial;
-use super::polynomial::{ErrorBound, Polynomial};
+use super::monomial::{self, Mono};
+use super::polynomial::{ErrorBound, Polynomial, split};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_up, div_up, sub_up};
 
 impl Polynomial {
-    /// `p(c + r w)` for the box `dom` (`c`, `r` per variable), as a Taylor model in `w`.
+    /// `p(c + r w)` for the box `dom` (`c`, `r` per variable), as a Taylor model in `w`:
+    /// every term's powers `(c_v + r_v w_v)^e` expanded binomially, with coefficients
+    /// enclosed in interval arithmetic and their radii (times `|w^k| <= 1`) in the
+    /// remainder.
     fn shifted(&self, dom: &[Interval]) -> Result<TaylorModel, TmError> {
         let n = self.nvars;
         let order = self.degree().max(1);
-        // powers[v][e] models (c_v + r_v w_v)^e, for the exponents that occur
-        let mut powers: Vec<Vec<TaylorModel>> = Vec::with_capacity(n);
+        // binomial[v][e][k] encloses the coefficient of w_v^k in (c_v + r_v w_v)^e, by
+        // Pascal's rule on the enclosures: (c + r w)^e = (c + r w)^(e-1) (c + r w).
+        let mut binomial: Vec<Vec<Vec<Interval>>> = Vec::with_capacity(n);
         for (v, d) in dom.iter().enumerate() {
             let max_e = self.terms.iter().map(|&(m, _)| monomial::exponent(m, v) as usize).max().unwrap_or(0);
-            let mut pw = vec![TaylorModel::constant(n, order, Interval::ONE)?];
-            if max_e > 0 {
-                let c = d.mid();
-                let r = sub_up(d.hi(), c).max(sub_up(c, d.lo()));
-                let z = TaylorModel::variable(n, order, v)?.mul_scalar(r).add_interval(Interval::point(c));
-                for e in 1..=max_e {
-                    pw.push(pw[e - 1].mul(&z)?);
-                }
+            let c = d.mid();
+            let (c, r) = (Interval::point(c), Interval::point(sub_up(d.hi(), c).max(sub_up(c, d.lo()))));
+            let mut rows = vec![vec![Interval::ONE]];
+            for e in 1..=max_e {
+                let prev = &rows[e - 1];
+                let row = (0..=e)
+                    .map(|k| {
+                        let keep = if k < e { prev[k] * c } else { Interval::ZERO };
+                        let raise = if k > 0 { prev[k - 1] * r } else { Interval::ZERO };
+                        keep + raise
+                    })
+                    .collect();
+                rows.push(row);
             }
-            powers.push(pw);
-        }
-        // sum of the term models: equal monomials are summed in term order (as by
-        // repeated `add`), all at once
-        let mut raw = Vec::new();
-        let mut rem = Interval::ZERO;
-        for &(m, coef) in &self.terms {
-            // coef * pw[e_1] * pw[e_2] ...; the first product is a scalar multiple
-            let mut t: Option<TaylorModel> = None;
-            for (v, pw) in powers.iter().enumerate() {
-                let e = monomial::exponent(m, v) as usize;
-                if e > 0 {
-                    t = Some(match t {
-                        None => pw[e].mul_scalar(coef),
-                        Some(t) => t.mul(&pw[e])?,
-                    });
-                }
-            }
-            let t = match t {
-                Some(t) => t,
-                None => TaylorModel::constant(n, order, Interval::point(coef))?,
-            };
-            raw.extend_from_slice(&t.poly.terms);
-            rem = rem + t.rem;
+            binomial.push(rows);
         }
         let mut err = ErrorBound::default();
+        let mut raw = Vec::new();
+        // one term's expansion so far, and the next variable's
+        let mut acc: Vec<(Mono, Interval)> = Vec::new();
+        let mut next: Vec<(Mono, Interval)> = Vec::new();
+        for &(m, coef) in &self.terms {
+            acc.clear();
+            acc.push((0, Interval::point(coef)));
+            for (v, rows) in binomial.iter().enumerate() {
+                let e = monomial::exponent(m, v) as usize;
+                if e == 0 {
+                    continue;
+                }
+                next.clear();
+                for &(mono, value) in &acc {
+                    for (k, a) in rows[e].iter().enumerate() {
+                        next.push((mono + monomial::unit(v) * k as u128, value * *a));
+                    }
+                }
+                std::mem::swap(&mut acc, &mut next);
+            }
+            for &(mono, value) in &acc {
+                let (c, e) = split(value);
+                err.add(e);
+                raw.push((mono, c));
+            }
+        }
         let poly = Polynomial::from_unsorted(n, raw, &mut err);
-        Ok(TaylorModel { poly, rem: rem + err.interval(), order }.retruncate())
+        Ok(TaylorModel { poly, rem: err.interval(), order }.retruncate())
     }
 
     /// A lower bound of the polynomial's minimum over `[-1, 1]^n` (see module docs).

@@ -1,7 +1,7 @@
 //! Products of Taylor models and scalar multiples.
 
 use super::monomial::{self, Mono};
-use super::polynomial::{ErrorBound, Polynomial, mul_err, split};
+use super::polynomial::{Accumulated, ErrorBound, Polynomial, split};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_up, mul_up};
@@ -64,9 +64,11 @@ impl TaylorModel {
             high_mag = add_up(high_mag, mul_up(c1.abs(), suffix_abs[cut]));
         }
         // Products with the same monomial are summed in the order of (left, right) term
-        // index, every summation error going to `err` (as in `Polynomial::from_unsorted`).
+        // index.
         let distinct = monomial_count(self.poly.nvars, order, products);
         let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(distinct);
+        // The products' and sums' rounding errors, bounded a priori (the hot loop).
+        let mut rounding = Accumulated::default();
         if products > 0 {
             let bits = (2 * distinct).next_power_of_two().trailing_zeros().max(4);
             let mask = (1usize << bits) - 1;
@@ -76,8 +78,7 @@ impl TaylorModel {
                 slots.resize(1 << bits, EMPTY);
                 for (&(m1, c1), &cut) in p.iter().zip(&cuts) {
                     for &(m2, c2) in &q[..cut] {
-                        let (prod, e) = mul_err(c1, c2);
-                        err.add(e);
+                        let prod = rounding.product(c1, c2);
                         let m = m1 + m2;
                         let mut h = slot(m, bits);
                         loop {
@@ -89,7 +90,7 @@ impl TaylorModel {
                             }
                             let t = &mut terms[s as usize];
                             if t.0 == m {
-                                t.1 = err.sum(t.1, prod);
+                                t.1 = rounding.sum(t.1, prod);
                                 break;
                             }
                             h = (h + 1) & mask;
@@ -98,6 +99,7 @@ impl TaylorModel {
                 }
             });
         }
+        err.add(rounding.bound());
         // keys are distinct: the unstable sort is deterministic
         terms.sort_unstable_by_key(|t| t.0);
         let poly = Polynomial::from_sorted_unique(self.poly.nvars, terms, &mut err);

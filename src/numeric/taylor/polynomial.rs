@@ -46,6 +46,52 @@ impl ErrorBound {
     }
 }
 
+/// An a-priori bound on the rounding errors of many round-to-nearest products and sums,
+/// cheaper than the exact error of each: `|fl(x) - x| <= u |fl(x)|` for a sum and
+/// `<= u |fl(x)| + 2^-1074` for a product (`u = 2^-53`; the second term covers underflow).
+/// The results' magnitudes are summed in plain `f64`; [`Accumulated::bound`] bounds the
+/// rounding of that sum too. A non-finite result makes the bound infinite.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Accumulated {
+    magnitude: f64,
+    ops: u64,
+}
+
+impl Accumulated {
+    /// `fl(a * b)`, its error accounted.
+    #[inline]
+    pub(crate) fn product(&mut self, a: f64, b: f64) -> f64 {
+        let p = a * b;
+        self.magnitude += p.abs();
+        self.ops += 1;
+        p
+    }
+
+    /// `fl(a + b)`, its error accounted (a sum never underflows: it is exact there).
+    #[inline]
+    pub(crate) fn sum(&mut self, a: f64, b: f64) -> f64 {
+        let s = a + b;
+        self.magnitude += s.abs();
+        self.ops += 1;
+        s
+    }
+
+    /// An upper bound of the absolute errors of every accounted operation: with `M` the
+    /// exact sum of the magnitudes and `n` operations, `u M + n 2^-1074`; the computed
+    /// sum `S` of `n` terms has `M <= S (1 + 4 n u)` (Higham, Lemma 3.1; `n u < 1/4`).
+    pub(crate) fn bound(self) -> f64 {
+        const U: f64 = f64::EPSILON / 2.0;
+        const TINY: f64 = f64::MIN_POSITIVE * f64::EPSILON; // 2^-1074
+        let n = self.ops as f64;
+        if !self.magnitude.is_finite() || n * U >= 0.25 {
+            return f64::INFINITY;
+        }
+        let growth = add_up(1.0, crate::numeric::rounding::mul_up(4.0 * n, U));
+        let m = crate::numeric::rounding::mul_up(self.magnitude, growth);
+        add_up(crate::numeric::rounding::mul_up(m, U), crate::numeric::rounding::mul_up(n, TINY))
+    }
+}
+
 /// Splits an interval into a finite coefficient and an error bound `|x - c| <= err`
 /// for all `x` in it.
 pub(crate) fn split(iv: Interval) -> (f64, f64) {
@@ -54,7 +100,7 @@ pub(crate) fn split(iv: Interval) -> (f64, f64) {
     if c.is_finite() { (c, err) } else { (0.0, f64::INFINITY) }
 }
 
-/// `fl(a * b)` and a bound on its absolute error.
+/// `fl(a * b)` and a bound on its absolute error (exact products have none).
 pub(crate) fn mul_err(a: f64, b: f64) -> (f64, f64) {
     let p = a * b;
     let (lo, hi) = (1.0e-270, 1.0e270);
