@@ -41,8 +41,12 @@ pub const DEFAULT_SAMPLES: u64 = 4096;
 /// proportion to the analysis rather than to the horizon times 4096.
 pub const DEFAULT_SAMPLES_STEPS: u64 = 1000;
 pub const MIN_DEFAULT_SAMPLES: u64 = 256;
-/// Default truncation order of the cell's Taylor models.
-pub const DEFAULT_ORDER: u32 = 5;
+/// Truncation order a cell's Taylor models start at.
+pub const DEFAULT_ORDER: u32 = 4;
+/// The order a cell whose enclosure fails at [`DEFAULT_ORDER`] is retried at before it is
+/// split (and the validated replay's). Order 5 costs several times order 4 (a product of
+/// 12-variable models has 6188 monomials against 1820), while most cells need only 4.
+pub const RAISED_ORDER: u32 = 5;
 /// Default network over-approximation (`method` in a verify block).
 pub const DEFAULT_METHOD: Method = Method::Taylor { order: 4 };
 
@@ -252,6 +256,11 @@ pub struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// The same context with Taylor models of another order.
+    pub fn at_order(&self, order: u32) -> Self {
+        Ctx { settings: FlowSettings { order, ..self.settings.clone() }, order, ..self.clone() }
+    }
+
     /// The absolute time interval of control step `k`'s start.
     pub fn step_time(&self, k: usize) -> Interval {
         Interval::point(k as f64) * self.period
@@ -431,7 +440,8 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         interrupt: opts.interrupt,
     };
     // A candidate counts only once the validated replay proves it, from a start inside
-    // the initial set (`start_box`).
+    // the initial set (`start_box`); one trajectory is followed at the raised order.
+    let replay_ctx = ctx.at_order(RAISED_ORDER);
     let replays = AtomicUsize::new(0);
     let validate = |c: &Counterexample| -> Result<Proof, String> {
         if let Err(why) = &flow {
@@ -440,7 +450,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         if replays.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= MAX_REPLAYS {
             return Err(format!("the block's {MAX_REPLAYS} validated replays are spent (candidates keep failing)"));
         }
-        replay::replay(&ctx, &start_box(&analysed, c), &c.signals)
+        replay::replay(&replay_ctx, &start_box(&analysed, c), &c.signals)
     };
     // Falsification first: a counterexample settles the block. It is searched for against
     // sets shrunk by a margin, so that its candidates enter the sets by more than rounding.

@@ -2,7 +2,8 @@
 //!
 //! The set is kept per branch as boxes at a control step. A group (step, branch) is
 //! gridded into cells, every cell is advanced (in parallel) for the group's round length,
-//! failing cells are bisected along the state that contributes most and retried, and the
+//! a failing cell is retried at the raised Taylor-model order and, failing again, bisected
+//! along the state that contributes most and retried, and the
 //! boxes where tracks stop are unioned per (step, branch) and gridded again. Tuning: a
 //! round that needed no split coarsens the grid one level per state and doubles the round
 //! length; a round that split keeps the finest grid its successful cells used and halves
@@ -10,7 +11,7 @@
 //! does not depend on the number of threads.
 
 use super::cell::{Cell, End, Failure, reach};
-use super::{Ctx, Falsifier, Stats, Why};
+use super::{Ctx, Falsifier, RAISED_ORDER, Stats, Why};
 use crate::numeric::Interval;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -92,6 +93,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
     let first = grid(&[(initial.to_vec(), initial.to_vec())], counts);
     pending.insert((0, Vec::new()), Group { boxes: first, levels, steps: horizon });
     let mut first_round = true;
+    let raised = (ctx.order < RAISED_ORDER).then(|| ctx.at_order(RAISED_ORDER));
     while let Some(((step, branch), group)) = pending.pop_first() {
         if step >= horizon {
             continue;
@@ -159,7 +161,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
             let results: Vec<_> = wave
                 .par_iter()
                 .map(|c| {
-                    let r = reach(ctx, c);
+                    let r = reach_raising(ctx, raised.as_ref(), c);
                     if let Some(p) = ctx.progress {
                         let reached = match &r {
                             Ok(_) => (c.step + c.steps).min(horizon),
@@ -369,5 +371,15 @@ pub(crate) fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -
             }
             index[i] = 0;
         }
+    }
+}
+
+/// A cell's run at the context's order and, where its enclosure fails in a way a split
+/// could help, once more at the raised order (whose answer then stands, success or the
+/// failure that guides the split).
+fn reach_raising(ctx: &Ctx<'_>, raised: Option<&Ctx<'_>>, cell: &Cell) -> super::cell::Outcome {
+    match (reach(ctx, cell), raised) {
+        (Err(f), Some(raised)) if f.why.splits() && !ctx.out_of_time() => reach(raised, cell),
+        (r, _) => r,
     }
 }
