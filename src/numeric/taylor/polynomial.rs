@@ -3,7 +3,7 @@
 
 use super::monomial::{self, Mono};
 use crate::numeric::interval::Interval;
-use crate::numeric::rounding::{add_up, sub_up};
+use crate::numeric::rounding::{add_up, mul_up, sub_up};
 
 /// A sparse polynomial in `nvars` variables: terms sorted by packed monomial, no two
 /// with the same monomial, no zero coefficients, all coefficients finite.
@@ -86,9 +86,9 @@ impl Accumulated {
         if !self.magnitude.is_finite() || n * U >= 0.25 {
             return f64::INFINITY;
         }
-        let growth = add_up(1.0, crate::numeric::rounding::mul_up(4.0 * n, U));
-        let m = crate::numeric::rounding::mul_up(self.magnitude, growth);
-        add_up(crate::numeric::rounding::mul_up(m, U), crate::numeric::rounding::mul_up(n, TINY))
+        let growth = add_up(1.0, mul_up(4.0 * n, U));
+        let m = mul_up(self.magnitude, growth);
+        add_up(mul_up(m, U), mul_up(n, TINY))
     }
 }
 
