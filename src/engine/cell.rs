@@ -236,6 +236,9 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
         window_evidence(ctx, x, &mut track);
     }
     let x = at.after.clone();
+    if let Some(why) = diverged(ctx, k, &x) {
+        return Err((why, x));
+    }
     let jump = jump_boxes(k, &at);
     // Goals are tested at control steps, after the updates (as in `docs/simulation.md`):
     // a track whose whole set is inside a goal is done.
@@ -257,6 +260,19 @@ fn advance(ctx: &Ctx<'_>, k: usize, l: Live) -> Result<Step, StepError> {
     }
     step.going.push(mode_step(ctx, &from, *last, track)?);
     Ok(step)
+}
+
+/// Whether the enclosure `x` at control step `k` (after its updates) has diverged: a state
+/// wider than [`super::SPREAD_FACTOR`] times the sampled trajectories' spread there, plus
+/// [`super::SPREAD_FLOOR`] of its magnitude ([`Ctx::spread`]). The first such state.
+fn diverged(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Option<Why> {
+    let row = ctx.spread.get(k)?.as_ref()?;
+    x.iter().zip(row).zip(&ctx.plan.system.states).find_map(|((m, (lo, hi)), s)| {
+        let width = m.bound().width_up();
+        let spread = hi - lo;
+        let floor = super::SPREAD_FLOOR * (1.0 + lo.abs().max(hi.abs()));
+        (width > super::SPREAD_FACTOR * spread + floor).then(|| Why::Diverged { state: s.name.clone(), width, spread })
+    })
 }
 
 /// Where a step's flows start: the state after the updates, its evaluator, the boxes of

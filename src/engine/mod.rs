@@ -74,6 +74,9 @@ pub enum Why {
     Interrupted,
     /// A limit of the analysis was reached (cells, branches).
     Budget(String),
+    /// The enclosure of `state` at a control step is `width` wide, more than
+    /// [`SPREAD_FACTOR`] times the `spread` of sampled trajectories there.
+    Diverged { state: String, width: f64, spread: f64 },
 }
 
 impl Why {
@@ -112,6 +115,13 @@ impl fmt::Display for Why {
             Why::TimeLimit => write!(f, "the time limit was reached"),
             Why::Interrupted => write!(f, "interrupted"),
             Why::Budget(e) => write!(f, "a limit of the analysis was reached: {e}"),
+            Why::Diverged { state, width, spread } => write!(
+                f,
+                "the enclosure diverged: `{state}` is {} wide, more than {SPREAD_FACTOR} times the {} that \
+                 {SPREAD_SAMPLES} sampled trajectories spread over",
+                num::value(*width),
+                num::value(*spread)
+            ),
         }
     }
 }
@@ -210,8 +220,15 @@ impl Target {
     }
 }
 
-/// Segments per control period, at least, when the plant has disturbances.
+/// Segments per control period, at least, when the plant has disturbances and a set is
+/// checked over continuous time.
 const DISTURBED_SEGMENTS: f64 = 16.0;
+
+/// Whether some set is checked over the segments of a step, not only at control steps:
+/// unsafe sets, windows' avoided sets, `reach ... during`.
+fn checked_over_time(plan: &ReachPlan) -> bool {
+    !(plan.setup.unsafe_sets.is_empty() && plan.setup.windows.is_empty() && plan.setup.reach_during.is_empty())
+}
 
 /// The unsafe sets, and for `expect window [a, b]` the window's avoided set with
 /// `a <= state <= b` added.
@@ -253,6 +270,11 @@ pub struct Ctx<'a> {
     pub progress: Option<&'a Progress>,
     /// [`Options::interrupt`].
     pub interrupt: Option<&'a AtomicBool>,
+    /// Per control step, the range of every state over sampled trajectories
+    /// ([`crate::sim::step_spread`]): the scale against which an enclosure counts as
+    /// diverged ([`SPREAD_FACTOR`]). Empty when the planner resets states (the samples
+    /// record them after the resets, the engine before).
+    pub spread: Vec<Option<Vec<(f64, f64)>>>,
 }
 
 impl Ctx<'_> {
@@ -358,6 +380,20 @@ pub struct BlockResult {
     pub tuning: Tuning,
 }
 
+/// Trajectories sampled for [`Ctx::spread`].
+pub const SPREAD_SAMPLES: u64 = 256;
+/// A cell whose enclosure of a state at a control step is wider than this many times the
+/// sampled trajectories' spread there, plus [`SPREAD_FLOOR`], has diverged and fails at
+/// that step. Without it a cell checked only at a late reach obligation carries an
+/// exploded set to it (the unicycle's cells went from 0.3 to 2e5 wide in 5 steps after
+/// its turn, and the re-gridded union of such ends took every later round), and
+/// bisection starts where the cell gave way, not at the obligation. Measured on the
+/// unicycle: 30 proves it in 38 s (385 cell runs), 100 in 10 s (15), 300 not in 120 s.
+pub const SPREAD_FACTOR: f64 = 100.0;
+/// ... times the state's magnitude `1 + |x|` (a state the samples leave at one value,
+/// such as a clock, still has rounding).
+pub const SPREAD_FLOOR: f64 = 1e-3;
+
 /// Sub-steps of the integrator per control step before the cell counts as failed.
 pub const MAX_SEGMENTS: usize = 64;
 /// Bisections of one gridded cell before refinement stops.
@@ -415,10 +451,17 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
     let flow: Result<Vec<numeric::Expr>, Why> = analysed.system.flow.iter().map(|e| lower::flow_expr(e, ni)).collect();
     let settings = FlowSettings {
         order: DEFAULT_ORDER,
-        // A disturbance is enclosed by its range over each segment, so the enclosure is
-        // as coarse as the segments are long: with disturbances they are at most
-        // 1/DISTURBED_SEGMENTS of the period.
-        max_step: if plan.system.disturbances.is_empty() { period.hi() } else { period.hi() / DISTURBED_SEGMENTS },
+        // A disturbance is enclosed by its range over each segment, so a segment's
+        // enclosure is as coarse as the segment is long: where sets are checked over a
+        // step's segments, with disturbances they are at most 1/DISTURBED_SEGMENTS of
+        // the period. The step's end does not need it (what a signal adds by then is its
+        // integral over the whole step), so without such sets one segment may take the
+        // period (the unicycle: 16 times fewer Picard steps).
+        max_step: if plan.system.disturbances.is_empty() || !checked_over_time(plan) {
+            period.hi()
+        } else {
+            period.hi() / DISTURBED_SEGMENTS
+        },
         min_step: period.hi() / 1024.0,
         max_segments: MAX_SEGMENTS,
         ..FlowSettings::default()
@@ -438,6 +481,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         deadline,
         progress: opts.progress,
         interrupt: opts.interrupt,
+        spread: match Loop::new(plan, nets) {
+            Ok(lp) if !lp.resets() => crate::sim::step_spread(&lp, SPREAD_SAMPLES, 0),
+            _ => Vec::new(),
+        },
     };
     // A candidate counts only once the validated replay proves it, from a start inside
     // the initial set (`start_box`); one trajectory is followed at the raised order.

@@ -539,6 +539,12 @@ impl Loop {
         })
     }
 
+    /// Whether some control law assigns a state (then a record's state at a control step
+    /// is the state after the planner's resets).
+    pub fn resets(&self) -> bool {
+        self.resets
+    }
+
     /// A start vector's parts: initial state, parameters, signals.
     pub fn split_start<'s>(&self, start: &'s [f64]) -> (&'s [f64], &'s [f64], Signals) {
         let (initial, rest) = start.split_at(self.states.min(start.len()));

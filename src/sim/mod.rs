@@ -33,7 +33,7 @@ pub use falsify::{Budget, Counterexample, MAX_VALIDATIONS, Proof, Search, Valida
 pub use prog::{CompileError, LANES, mid};
 pub use run::{
     BlockStats, Found, MAX_WRITTEN, PathSink, Sampled, TrajBlock, load_networks, replay, sample_block,
-    sample_block_into, trajectory_block, trajectory_file, violated_set,
+    sample_block_into, step_spread, trajectory_block, trajectory_file, violated_set,
 };
 pub use sample::{MAX_CORNER_AXES, Sampler, splitmix64, uniform};
 pub use sets::{Set, poly_times, roots_in};

@@ -188,6 +188,75 @@ pub fn sample_block_into<S: PathSink>(
         .reduce(|| (BlockStats::empty(nmodes), sink()), |(a, x), (b, y)| (a.merge(b), x.merge(y)))
 }
 
+/// Per control step `k` (0 to the horizon), the range of every state over `samples`
+/// sampled trajectories at `t_k` (after the step's updates and the planner's resets),
+/// `None` from the first step some trajectory does not reach (a goal, a violation or a
+/// divergence stopped it), so that a range always holds every sample. Deterministic for a
+/// seed. The engine reads it as the scale of the reachable set ([`crate::engine`]).
+pub fn step_spread(lp: &Loop, samples: u64, seed: u64) -> Vec<Option<Vec<(f64, f64)>>> {
+    let rows = lp.horizon_steps + 1;
+    let sink = || Spread { period: lp.period, rows: vec![(0, Vec::new()); rows] };
+    let (stats, spread) = sample_block_into(lp, samples, seed, 0, &sink);
+    let mut out = Vec::with_capacity(rows);
+    for (count, range) in spread.rows {
+        // A step that one sample missed: so do all later steps of that sample.
+        if count != stats.samples || out.last().is_some_and(Option::is_none) {
+            out.push(None);
+        } else {
+            out.push(Some(range));
+        }
+    }
+    out
+}
+
+/// The sink of [`step_spread`]: per control step, how many trajectories reached it and
+/// their states' ranges (merged by minima and maxima, so independent of the threads).
+struct Spread {
+    period: f64,
+    rows: Vec<(u64, Vec<(f64, f64)>)>,
+}
+
+impl PathSink for Spread {
+    fn wants_paths(&self) -> bool {
+        true
+    }
+
+    fn path(&mut self, _: u64, record: &Record, _: Option<&Violation>) {
+        let mut last = None;
+        for (t, x) in record.times.iter().zip(&record.states) {
+            let k = (t / self.period).round();
+            // Control steps only (not a violation's instant), each once (a goal reached at
+            // a step is recorded at its time).
+            if (t - k * self.period).abs() > 1e-9 * self.period || k < 0.0 || last == Some(k) {
+                continue;
+            }
+            last = Some(k);
+            let Some((count, range)) = self.rows.get_mut(k as usize) else { continue };
+            *count += 1;
+            if range.is_empty() {
+                *range = x.iter().map(|v| (*v, *v)).collect();
+            }
+            for (r, v) in range.iter_mut().zip(x) {
+                *r = (r.0.min(*v), r.1.max(*v));
+            }
+        }
+    }
+
+    fn merge(mut self, other: Spread) -> Spread {
+        for ((c, r), (oc, or)) in self.rows.iter_mut().zip(other.rows) {
+            *c += oc;
+            if r.is_empty() {
+                *r = or;
+            } else {
+                for (a, b) in r.iter_mut().zip(or) {
+                    *a = (a.0.min(b.0), a.1.max(b.1));
+                }
+            }
+        }
+        self
+    }
+}
+
 /// Re-simulates one start alone, recording it.
 pub fn replay(lp: &Loop, start: &[f64]) -> (Record, Option<Violation>) {
     let mut b = lp.batch();

@@ -22,10 +22,16 @@ use crate::numeric::Interval;
 use crate::numeric::rounding::add_up;
 
 /// Largest domain inflation `r` (of `q = 1 + r`) tried: the proof itself rejects an
-/// inflation too large for the polynomials' curvature, so this only bounds the search
-/// (measured: 0.25 declined the ACC and unicycle loops' wraps after a few steps, and their
-/// remainders then grew 3-7 times per step).
-const MAX_INFLATION: f64 = 4.0;
+/// inflation too large for the polynomials' curvature, so this bounds the search, and
+/// with it where [`super::absorb`] re-boxes rather than keeping interval remainders (it
+/// re-boxes a proved wrap that inflates much). A variable whose linear column the
+/// dynamics have nearly flattened needs a large `r` for a small remainder: the unicycle's
+/// controller contracts one direction 100-fold in 3 steps and its wraps need up to 96.
+/// Measured: 0.25 and then 4 declined the ACC and unicycle loops' wraps after a few steps
+/// (their remainders then grew 3-7 times per step); 30 still leaves the unicycle UNKNOWN;
+/// 1e6 re-boxes the highway merging's sets where wraps need 1e3 to 5e5 (remainders nearly
+/// the whole width), which loses its certified window; 100 keeps both.
+const MAX_INFLATION: f64 = 100.0;
 /// Attempts at a radius that the enclosure maps into itself.
 const ATTEMPTS: usize = 8;
 
