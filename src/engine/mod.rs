@@ -388,7 +388,8 @@ pub const SPREAD_SAMPLES: u64 = 256;
 /// exploded set to it (the unicycle's cells went from 0.3 to 2e5 wide in 5 steps after
 /// its turn, and the re-gridded union of such ends took every later round), and
 /// bisection starts where the cell gave way, not at the obligation. Measured on the
-/// unicycle: 30 proves it in 38 s (385 cell runs), 100 in 10 s (15), 300 not in 120 s.
+/// unicycle (with the shrink wrap's search bound at 1e6): 30 proved it in 38 s (385 cell
+/// runs), 100 in 10 s (15), 300 not in 120 s.
 pub const SPREAD_FACTOR: f64 = 100.0;
 /// ... times the state's magnitude `1 + |x|` (a state the samples leave at one value,
 /// such as a clock, still has rounding).

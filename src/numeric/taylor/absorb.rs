@@ -14,11 +14,22 @@
 //! merging's certified window and the left turn's hierarchical proof (their loops need the
 //! non-linear terms that the kept remainders carry), so it is not done there.
 
-use super::{Rebox, TaylorModel, rebox, shrink_wrap};
+use super::shrink::shrink_wrap_up_to;
+use super::{Rebox, TaylorModel, rebox};
 
 /// The largest domain inflation (`q - 1` of a variable) a shrink wrap may take before
 /// re-boxing is preferred.
 pub const MAX_WRAP_INFLATION: f64 = 0.1;
+
+/// How far the wrap's search goes here (a proved wrap that inflates much is re-boxed; one
+/// that is not proved keeps the interval remainders). A variable whose linear column the
+/// dynamics have nearly flattened needs a large inflation for a small remainder: the
+/// unicycle's controller contracts one direction 100-fold in 3 steps and its wraps need up
+/// to 96. Measured: at 4 (the chunked flowpipe's bound, [`super::shrink::MAX_INFLATION`])
+/// the unicycle's remainders grew 7 times per step; 30 still leaves it UNKNOWN; 1e6
+/// re-boxes the highway merging's sets where wraps need 1e3 to 5e5 (remainders nearly the
+/// whole width), which loses its certified window; 100 keeps both.
+pub const REBOX_SEARCH: f64 = 100.0;
 
 /// The models with their remainders absorbed.
 #[derive(Clone, Debug)]
@@ -43,7 +54,7 @@ impl Absorbed {
 /// declines (the caller keeps the interval remainders then).
 pub fn absorb(x: &[TaylorModel]) -> Option<Absorbed> {
     // `shrink_wrap` declines models without a remainder.
-    match shrink_wrap(x) {
+    match shrink_wrap_up_to(x, REBOX_SEARCH) {
         Some(w) if inflation(x, &w) <= MAX_WRAP_INFLATION => Some(Absorbed::Inflated(w)),
         Some(w) => rebox(x).map(Absorbed::Reboxed).or(Some(Absorbed::Inflated(w))),
         None => None,

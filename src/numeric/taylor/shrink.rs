@@ -21,25 +21,25 @@ use super::TaylorModel;
 use crate::numeric::Interval;
 use crate::numeric::rounding::add_up;
 
-/// Largest domain inflation `r` (of `q = 1 + r`) tried: the proof itself rejects an
-/// inflation too large for the polynomials' curvature, so this bounds the search, and
-/// with it where [`super::absorb`] re-boxes rather than keeping interval remainders (it
-/// re-boxes a proved wrap that inflates much). A variable whose linear column the
-/// dynamics have nearly flattened needs a large `r` for a small remainder: the unicycle's
-/// controller contracts one direction 100-fold in 3 steps and its wraps need up to 96.
-/// Measured: 0.25 and then 4 declined the ACC and unicycle loops' wraps after a few steps
-/// (their remainders then grew 3-7 times per step); 30 still leaves the unicycle UNKNOWN;
-/// 1e6 re-boxes the highway merging's sets where wraps need 1e3 to 5e5 (remainders nearly
-/// the whole width), which loses its certified window; 100 keeps both.
-const MAX_INFLATION: f64 = 100.0;
+/// Largest domain inflation `r` (of `q = 1 + r`) [`shrink_wrap`] tries: the proof itself
+/// rejects an inflation too large for the polynomials' curvature, so this only bounds the
+/// search (measured: 0.25 declined the ACC and unicycle loops' wraps after a few steps,
+/// and their remainders then grew 3-7 times per step). [`super::absorb`] searches further
+/// ([`shrink_wrap_up_to`]).
+pub const MAX_INFLATION: f64 = 4.0;
 /// Attempts at a radius that the enclosure maps into itself.
 const ATTEMPTS: usize = 8;
 
 /// The models of `x` with their remainders absorbed by inflating the domain, or `None`
 /// when that is not possible: a remainder is already zero everywhere, the variable count
 /// is not the model count, the linear part is singular or ill-conditioned, or the
-/// inflation would exceed [`MAX_INFLATION`].
+/// inflation would exceed [`MAX_INFLATION`] (`max_inflation` for [`shrink_wrap_up_to`]).
 pub fn shrink_wrap(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
+    shrink_wrap_up_to(x, MAX_INFLATION)
+}
+
+/// [`shrink_wrap`] with the search bounded by `max_inflation` instead.
+pub fn shrink_wrap_up_to(x: &[TaylorModel], max_inflation: f64) -> Option<Vec<TaylorModel>> {
     let d = x.len();
     let first = x.first()?;
     if first.nvars() != d || x.iter().any(|m| m.nvars() != d || m.order() != first.order()) {
@@ -49,8 +49,8 @@ pub fn shrink_wrap(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
         return None;
     }
     match with_free_variables(x) {
-        Some(y) => Some(inflate(&y).unwrap_or(y)),
-        None => inflate(x),
+        Some(y) => Some(inflate(&y, max_inflation).unwrap_or(y)),
+        None => inflate(x, max_inflation),
     }
 }
 
@@ -119,7 +119,7 @@ fn with_free_variables(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
 }
 
 /// The square case of [`shrink_wrap`]: every variable used, the linear part invertible.
-fn inflate(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
+fn inflate(x: &[TaylorModel], max_inflation: f64) -> Option<Vec<TaylorModel>> {
     let d = x.len();
     if x.iter().all(|m| m.remainder() == Interval::ZERO) {
         return Some(x.to_vec());
@@ -148,7 +148,7 @@ fn inflate(x: &[TaylorModel]) -> Option<Vec<TaylorModel>> {
     let mut r: Vec<f64> = bj.iter().map(|v| add_up(v.mag() * 1.01, f64::MIN_POSITIVE)).collect();
     let mut accepted = false;
     for _ in 0..ATTEMPTS {
-        if r.iter().any(|v| !(v.is_finite() && *v <= MAX_INFLATION)) {
+        if r.iter().any(|v| !(v.is_finite() && *v <= max_inflation)) {
             return None;
         }
         let e: Vec<Interval> = r.iter().map(|v| Interval::from_bounds(-add_up(1.0, *v), add_up(1.0, *v))).collect();
