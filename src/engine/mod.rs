@@ -440,10 +440,12 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         tuning,
     };
 
+    // The plain closed loop (no margins): the window's sampled hits and the spread.
+    let plain = Loop::new(plan, nets).ok();
     if !plan.setup.windows.is_empty()
-        && let Ok(plain) = Loop::new(plan, nets)
+        && let Some(plain) = &plain
     {
-        result.window_sampled = sampled_window_hits(plan, &plain, WINDOW_SAMPLES);
+        result.window_sampled = sampled_window_hits(plan, plain, WINDOW_SAMPLES);
     }
     // The analysed plan: parameters are states with derivative 0.
     let analysed = params::as_states(plan);
@@ -482,8 +484,8 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         deadline,
         progress: opts.progress,
         interrupt: opts.interrupt,
-        spread: match Loop::new(plan, nets) {
-            Ok(lp) if !lp.resets() => crate::sim::step_spread(&lp, SPREAD_SAMPLES, 0),
+        spread: match &plain {
+            Some(lp) if !lp.resets() => crate::sim::step_spread(lp, SPREAD_SAMPLES, 0),
             _ => Vec::new(),
         },
     };
