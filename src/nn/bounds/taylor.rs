@@ -22,6 +22,7 @@ use super::{BoundError, check_inputs};
 use crate::check::netfile::Activation;
 use crate::nn::Network;
 use crate::numeric::rounding::add_up;
+use crate::numeric::taylor::affine_image;
 use crate::numeric::{Interval, TaylorModel, TmError, Univariate};
 
 /// Pieces of the mean-value bound of `f(x) - l x` for the linear tanh/sigmoid model.
@@ -102,23 +103,13 @@ pub fn taylor_enclose(net: &Network, inputs: &[TaylorModel], order: u32) -> Resu
     let mut symbols = a.iter().map(|v| v.g.len()).max().unwrap_or(0);
     for layer in &net.layers {
         let ibp = affine(layer, &ranges);
+        let tms: Vec<TaylorModel> = a.iter().map(|v| v.tm.clone()).collect();
+        let shared: Vec<Vec<f64>> = a.iter().map(|v| v.g.clone()).collect();
+        let rows = affine_image(nvars, order, &layer.weights, &layer.bias, &tms, &shared)?;
         let mut next = Vec::with_capacity(layer.rows);
         let mut next_ranges = Vec::with_capacity(layer.rows);
-        for (i, zi) in ibp.iter().enumerate() {
-            let row = &layer.weights[i * layer.cols..(i + 1) * layer.cols];
-            let mut tm = TaylorModel::constant(nvars, order, Interval::point(layer.bias[i]))?;
-            let mut acc = vec![Interval::ZERO; symbols];
-            for (&w, aj) in row.iter().zip(&a) {
-                if w != 0.0 {
-                    tm = tm.add(&aj.tm.mul_scalar(w))?;
-                    for (s, c) in aj.g.iter().enumerate() {
-                        acc[s] = acc[s] + Interval::point(w) * Interval::point(*c);
-                    }
-                }
-            }
-            let mut err = 0.0;
-            let g: Vec<f64> = acc.into_iter().map(|v| exact_or_err(v, &mut err)).collect();
-            let z = Value { tm: tm.add_interval(Interval::from_bounds(-err, err)), g };
+        for (row, zi) in rows.into_iter().zip(&ibp) {
+            let z = Value { tm: row.model, g: row.shared };
             let zb = z.bound();
             let r = zb.intersect(*zi).unwrap_or(zb);
             let out = activation_value(layer.activation, z, r, symbols)?;

@@ -12,6 +12,7 @@
 
 mod absorb;
 mod add;
+mod affine;
 mod bound;
 mod compose;
 mod integrate;
@@ -26,6 +27,7 @@ mod substitute;
 mod univariate;
 
 pub use absorb::{Absorbed, absorb};
+pub use affine::{AffineRow, affine_image};
 pub use model::TaylorModel;
 pub use monomial::MAX_VARS;
 pub use polynomial::Polynomial;
