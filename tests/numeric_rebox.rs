@@ -10,7 +10,7 @@
 
 mod numeric_common;
 
-use hnnc::numeric::taylor::{absorb, rebox};
+use hnnc::numeric::taylor::{absorb, rebox, rebox_noise};
 use hnnc::numeric::{Interval, TaylorModel};
 use proptest::prelude::*;
 
@@ -210,4 +210,127 @@ fn exact_models_are_left_alone() {
     let exact =
         TaylorModel::from_box(&[Interval::new(0.0, 1.0).unwrap(), Interval::new(2.0, 3.0).unwrap()], 3).unwrap();
     assert!(absorb(&exact).is_none());
+}
+
+/// Models over `2 d` variables: `P_i(z)` in the first `d` (linear `a`, one square), a
+/// noise part in the last `d` (linear `b`, one cross term `z_0 e_i`) and remainders `rad`.
+fn noisy_models(d: usize, a: &[f64], b: &[f64], quad: &[f64], rad: &[f64]) -> Vec<TaylorModel> {
+    let unit = |v: usize, p: u32| (0..2 * d).map(|k| if k == v { p } else { 0 }).collect::<Vec<u32>>();
+    (0..d)
+        .map(|i| {
+            let mut terms: Vec<(Vec<u32>, f64)> = vec![(vec![0; 2 * d], 0.3 * i as f64 - 0.2)];
+            for k in 0..d {
+                terms.push((unit(k, 1), a[i * d + k]));
+                terms.push((unit(d + k, 1), b[i * d + k]));
+            }
+            terms.push((unit(i, 2), quad[2 * i]));
+            let mut cross = unit(0, 1);
+            cross[d + i] = 1;
+            terms.push((cross, quad[2 * i + 1]));
+            TaylorModel::from_terms(2 * d, 3, &terms).unwrap().with_remainder(Interval::new(-rad[i], rad[i]).unwrap())
+        })
+        .collect()
+}
+
+/// The largest `|e'_k|` over samples `P(z) + E(z, e) + j` of `models`, where `e'` solves
+/// `boxed(z, e') = x` for the re-boxed models' linear part in the noise variables (their
+/// part in `z` evaluated at the sample's `z`), or an error naming a sample outside.
+fn largest_noise_preimage(
+    models: &[TaylorModel],
+    boxed: &[TaylorModel],
+    rad: &[f64],
+    seed: u64,
+) -> Result<f64, String> {
+    let d = models.len();
+    let unit = |v: usize| (0..2 * d).map(|k| u32::from(k == v)).collect::<Vec<u32>>();
+    let m: Vec<Vec<f64>> = boxed.iter().map(|b| (0..d).map(|k| b.poly().coefficient(&unit(d + k))).collect()).collect();
+    let slack: f64 = boxed.iter().map(|b| b.remainder().mag()).fold(0.0, f64::max);
+    let col_min =
+        (0..d).map(|k| (0..d).map(|i| m[i][k].abs()).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min).max(1e-300);
+    let tol = 1e-9 + slack / col_min;
+    let mut rng = Xorshift(seed | 1);
+    let mut largest = 0.0f64;
+    for sample in 0..256 {
+        let corner = |k: usize| if (sample >> k) & 1 == 1 { 1.0 } else { -1.0 };
+        let pick = |k: usize, rng: &mut Xorshift| if sample < 64 { corner(k % 6) } else { rng.next() };
+        let w: Vec<f64> = (0..2 * d).map(|k| pick(k, &mut rng)).collect();
+        let j: Vec<f64> = (0..d).map(|k| pick(k + 2 * d, &mut rng) * rad[k]).collect();
+        let x: Vec<f64> = models.iter().zip(&j).map(|(p, jk)| p.poly().eval_approx(&w) + jk).collect();
+        let mut at_zero = w.clone();
+        at_zero[d..].fill(0.0);
+        let rhs: Vec<f64> = x.iter().zip(boxed).map(|(v, b)| v - b.poly().eval_approx(&at_zero)).collect();
+        let Some(e) = solve(&m, &rhs) else { return Err("singular noise frame".into()) };
+        if e.iter().any(|v| v.abs() > 1.0 + tol) {
+            return Err(format!("noise preimage {e:?} outside the domain (w = {w:?}, j = {j:?})"));
+        }
+        largest = largest.max(e.iter().fold(0.0, |a: f64, v| a.max(v.abs())));
+    }
+    Ok(largest)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn noise_reboxed_models_hold_every_point((d, kind, r, quad, rad, seed) in strategy()) {
+        let a: Vec<f64> = (0..d * d).map(|k| 0.5 * r[(k + 1) % (d * d)]).collect();
+        let b = linear_part(d, kind % 2, &r).iter().map(|v| 0.1 * v).collect::<Vec<_>>();
+        let models = noisy_models(d, &a, &b, &quad, &rad);
+        let boxed = rebox_noise(&models, d..2 * d);
+        prop_assert!(boxed.is_some(), "not re-boxed: {models:?}");
+        let boxed = boxed.unwrap();
+        for (old, new) in models.iter().zip(&boxed) {
+            // the part in the cell's variables is kept (all but the constant)
+            for (exps, c) in old.poly().terms() {
+                if exps[d..].iter().all(|p| *p == 0) && exps.iter().any(|p| *p > 0) {
+                    prop_assert_eq!(new.poly().coefficient(&exps), c);
+                }
+            }
+            for (exps, _) in new.poly().terms() {
+                let noise: u32 = exps[d..].iter().sum();
+                prop_assert!(noise == 0 || (noise == 1 && exps[..d].iter().all(|p| *p == 0)), "{exps:?}");
+            }
+            prop_assert!(new.remainder().mag() < 1e-9, "a remainder was left: {:?}", new.remainder());
+        }
+        let largest = largest_noise_preimage(&models, &boxed, &rad, seed);
+        prop_assert!(largest.is_ok(), "{}", largest.unwrap_err());
+        prop_assert!(largest.unwrap() > 0.5, "the box is far from the samples");
+    }
+}
+
+/// Noise re-boxed 2 % too narrow no longer holds every point: the test above can fail.
+#[test]
+fn a_noise_box_shrunk_inward_is_caught() {
+    let d = 3;
+    let r: Vec<f64> = (0..d * d).map(|k| ((k * 7 % 5) as f64 - 2.0) / 2.0).collect();
+    let rad = [0.05, 0.1, 0.02];
+    let a: Vec<f64> = r.iter().map(|v| 0.5 * v).collect();
+    let b: Vec<f64> = linear_part(d, 0, &r).iter().map(|v| 0.1 * v).collect();
+    let models = noisy_models(d, &a, &b, &[0.01, -0.02, 0.03, 0.0, 0.01, 0.02], &rad);
+    let boxed = rebox_noise(&models, d..2 * d).expect("re-boxed");
+    assert!(largest_noise_preimage(&models, &boxed, &rad, 7).is_ok());
+    let unit = |v: usize| (0..2 * d).map(|k| u32::from(k == v)).collect::<Vec<u32>>();
+    let shrunk: Vec<TaylorModel> = boxed
+        .iter()
+        .map(|m| {
+            let terms: Vec<(Vec<u32>, f64)> = m
+                .poly()
+                .terms()
+                .map(|(e, c)| if (d..2 * d).any(|k| e == unit(k)) { (e, 0.98 * c) } else { (e, c) })
+                .collect();
+            TaylorModel::from_terms(2 * d, 3, &terms).unwrap()
+        })
+        .collect();
+    assert!(largest_noise_preimage(&models, &shrunk, &rad, 7).is_err(), "a shrunk noise box passed");
+}
+
+/// Without noise terms or remainders there is nothing to re-box.
+#[test]
+fn models_without_noise_are_not_reboxed() {
+    let exact = TaylorModel::from_box(&[Interval::new(0.0, 1.0).unwrap(), Interval::new(2.0, 3.0).unwrap()], 3)
+        .unwrap()
+        .iter()
+        .map(|m| m.extend_vars(4).unwrap())
+        .collect::<Vec<_>>();
+    assert!(rebox_noise(&exact, 2..4).is_none());
 }

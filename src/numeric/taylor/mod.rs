@@ -31,7 +31,7 @@ pub use affine::{AffineRow, affine_image};
 pub use model::TaylorModel;
 pub use monomial::MAX_VARS;
 pub use polynomial::Polynomial;
-pub use rebox::{Rebox, rebox};
+pub use rebox::{Rebox, rebox, rebox_noise};
 pub use shrink::shrink_wrap;
 pub use univariate::Univariate;
 

@@ -88,18 +88,116 @@ pub fn rebox(x: &[TaylorModel]) -> Option<Rebox> {
     // The frame of the rest's linear part over the free variables.
     let ar: Vec<f64> =
         rows.iter().flat_map(|&i| free.iter().map(move |&k| (i, k))).map(|(i, k)| a[i * d + k]).collect();
-    let q = orthonormal_frame(&ar, n, free.len());
-    let h: Vec<Interval> = rest.iter().map(TaylorModel::bound).collect();
+    let boxed = parallelotope(&rest, &ar, &free)?;
+    let mut models = x.to_vec();
+    for (l, &i) in rows.iter().enumerate() {
+        let kept = TaylorModel::from_terms(d, order, &kept_terms(i)).ok()?;
+        models[i] = boxed.models[l].add(&kept).ok()?;
+    }
+    // A kept variable is itself; new variable `free[j]` has `dy/dz = (1/s_j) Q^T A_rest`
+    // (no sensitivity to the kept variables, whose terms were taken out first); a free
+    // variable left over is unused.
+    let mut frame = vec![0.0; d * d];
+    for &v in &kept {
+        frame[v * d + v] = 1.0;
+    }
+    let (q, rad) = (&boxed.frame, &boxed.radii);
+    for (j, &y) in free.iter().enumerate().take(n) {
+        for (f, &k) in free.iter().enumerate() {
+            let v: f64 = (0..n).map(|l| q[l * n + j] * ar[l * free.len() + f]).sum();
+            frame[y * d + k] = if rad[j] > 0.0 { v / rad[j] } else { 0.0 };
+        }
+    }
+    Some(Rebox { models, frame })
+}
+
+/// The models of `x` with their remainders and every term in the noise variables `noise`
+/// re-boxed over those variables alone: `x_i = P_i(z) + E_i(z, e) + J_i` becomes
+/// `P_i(z) + c_i + (Q (m + s e'))_i`, a parallelotope of the noise part `E + J` in the frame
+/// of its linear part in `e`, plus `P`, the terms in the other variables, unchanged. So
+/// the remainders become variables (a later step carries them with their dependencies,
+/// as shrink wrapping does) without inflating the others, and only the noise part, not
+/// the set, is wrapped. Rows without noise are returned unchanged. `None` when there is
+/// no noise, fewer noise variables than noisy rows, the orders differ or a bound is not
+/// finite.
+///
+/// Soundness: for every point of the domain and of the remainders, the noise part's value
+/// is a value of the models `E_i + J_i`, so it lies in the parallelotope
+/// ([`parallelotope`]); the point's `P(z)` is unchanged, so the state is a value of the new
+/// models at the same `z` and some `e'` in `[-1, 1]`.
+pub fn rebox_noise(x: &[TaylorModel], noise: std::ops::Range<usize>) -> Option<Vec<TaylorModel>> {
+    let first = x.first()?;
+    let (nvars, order) = (first.nvars(), first.order());
+    if noise.end > nvars || x.iter().any(|m| m.nvars() != nvars || m.order() != order) {
+        return None;
+    }
+    let in_noise = |exps: &[u32]| noise.clone().any(|v| exps[v] > 0);
+    let mut rows = Vec::new();
+    let mut kept = Vec::new();
+    let mut parts = Vec::new();
+    let mut linear = Vec::new();
+    for (i, m) in x.iter().enumerate() {
+        let terms: Vec<(Vec<u32>, f64)> = m.poly().terms().collect();
+        let plain: Vec<(Vec<u32>, f64)> = terms.iter().filter(|(e, _)| !in_noise(e)).cloned().collect();
+        if plain.len() == terms.len() && m.remainder() == crate::numeric::Interval::ZERO {
+            continue;
+        }
+        let p = TaylorModel::from_terms(nvars, order, &plain).ok()?;
+        rows.push(i);
+        parts.push(m.sub(&p).ok()?);
+        kept.push(p);
+        for v in noise.clone() {
+            let unit = |(e, _): &&(Vec<u32>, f64)| e.iter().enumerate().all(|(k, p)| *p == u32::from(k == v));
+            linear.push(terms.iter().find(unit).map_or(0.0, |(_, c)| *c));
+        }
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    let vars: Vec<usize> = noise.collect();
+    let boxed = parallelotope(&parts, &linear, &vars)?;
+    let mut out = x.to_vec();
+    for ((&i, p), b) in rows.iter().zip(&kept).zip(&boxed.models) {
+        out[i] = p.add(b).ok()?;
+    }
+    Some(out)
+}
+
+/// Models of `n` rows re-boxed over `vars` (at least `n` of them): linear in `vars[..n]`
+/// with the rows' frame and the half-widths along it.
+struct Parallelotope {
+    /// `c + Q (m + s y)` per row, `y_j = vars[j]`, the rest of the identity in the remainder.
+    models: Vec<TaylorModel>,
+    /// Row-major `n x n` orthonormal `Q`.
+    frame: Vec<f64>,
+    /// `s`, the half-widths of the box along the frame.
+    radii: Vec<f64>,
+}
+
+/// The parallelotope `c + Q (m + s y)`, `y in [-1, 1]^n` over the variables `vars[..n]`,
+/// that holds every value of the models `rows` (see the module's soundness argument):
+/// `Q` follows the columns of `linear` (row-major `n x vars.len()`, the rows' linear
+/// part in `vars`) by decreasing norm. `None` when a bound is not finite or fewer
+/// variables than rows are given.
+fn parallelotope(rows: &[TaylorModel], linear: &[f64], vars: &[usize]) -> Option<Parallelotope> {
+    let n = rows.len();
+    let first = rows.first()?;
+    let (nvars, order) = (first.nvars(), first.order());
+    if vars.len() < n || vars.iter().any(|&v| v >= nvars) {
+        return None;
+    }
+    let q = orthonormal_frame(linear, n, vars.len());
+    let h: Vec<Interval> = rows.iter().map(TaylorModel::bound).collect();
     if h.iter().any(|b| !b.is_bounded()) {
         return None;
     }
     let c: Vec<f64> = h.iter().map(|b| b.mid()).collect();
-    let centred: Vec<TaylorModel> = rest.iter().zip(&c).map(|(m, ci)| m.add_interval(Interval::point(-ci))).collect();
+    let centred: Vec<TaylorModel> = rows.iter().zip(&c).map(|(m, ci)| m.add_interval(Interval::point(-ci))).collect();
     // W_j: the range of (B (r - c))_j = sum_l Q_lj (r_l - c_l).
     let mut mid = vec![0.0; n];
     let mut rad = vec![0.0; n];
     for j in 0..n {
-        let mut w = TaylorModel::constant(d, order, Interval::ZERO).ok()?;
+        let mut w = TaylorModel::constant(nvars, order, Interval::ZERO).ok()?;
         for (l, m) in centred.iter().enumerate() {
             w = w.add(&m.mul_scalar(q[l * n + j])).ok()?;
         }
@@ -111,8 +209,9 @@ pub fn rebox(x: &[TaylorModel]) -> Option<Rebox> {
         rad[j] = (r - Interval::point(mid[j])).mag();
     }
     let hc: Vec<Interval> = h.iter().zip(&c).map(|(b, ci)| *b - Interval::point(*ci)).collect();
-    let mut models = x.to_vec();
-    for (l, &i) in rows.iter().enumerate() {
+    let unit = |v: usize| (0..nvars).map(|k| u32::from(k == v)).collect::<Vec<u32>>();
+    let mut models = Vec::with_capacity(n);
+    for l in 0..n {
         let ql = |k: usize| Interval::point(q[l * n + k]);
         // (I - Q B)_lk (H_k - c_k), summed over k.
         let mut rem = Interval::ZERO;
@@ -122,38 +221,24 @@ pub fn rebox(x: &[TaylorModel]) -> Option<Rebox> {
             rem = rem + e * *hk;
         }
         let constant = (0..n).fold(Interval::point(c[l]), |s, k| s + ql(k) * Interval::point(mid[k]));
-        let mut terms = vec![(vec![0; d], constant.mid())];
-        terms.extend(kept_terms(i));
+        let mut terms = vec![(vec![0; nvars], constant.mid())];
         let mut err = (constant - Interval::point(constant.mid())).mag();
         for (j, &sj) in rad.iter().enumerate() {
             let v = ql(j) * Interval::point(sj);
             if v == Interval::ZERO {
                 continue;
             }
-            terms.push((unit(free[j]), v.mid()));
+            terms.push((unit(vars[j]), v.mid()));
             err = add_up(err, (v - Interval::point(v.mid())).mag());
         }
-        let model = TaylorModel::from_terms(d, order, &terms).ok()?;
+        let model = TaylorModel::from_terms(nvars, order, &terms).ok()?;
         let rem = model.remainder() + rem + Interval::from_bounds(-err, err);
         if !rem.is_bounded() {
             return None;
         }
-        models[i] = model.with_remainder(rem);
+        models.push(model.with_remainder(rem));
     }
-    // A kept variable is itself; new variable `free[j]` has `dy/dz = (1/s_j) Q^T A_rest`
-    // (no sensitivity to the kept variables, whose terms were taken out first); a free
-    // variable left over is unused.
-    let mut frame = vec![0.0; d * d];
-    for &v in &kept {
-        frame[v * d + v] = 1.0;
-    }
-    for (j, &y) in free.iter().enumerate().take(n) {
-        for (f, &k) in free.iter().enumerate() {
-            let v: f64 = (0..n).map(|l| q[l * n + j] * ar[l * free.len() + f]).sum();
-            frame[y * d + k] = if rad[j] > 0.0 { v / rad[j] } else { 0.0 };
-        }
-    }
-    Some(Rebox { models, frame })
+    Some(Parallelotope { models, frame: q, radii: rad })
 }
 
 /// An orthonormal basis of `R^n`, row-major (`q[i * n + k]` is row `i` of column `k`):
