@@ -2,8 +2,8 @@
 //! enclosure is far wider than the sampled trajectories (`sim::step_spread`), so that
 //! bisection starts where the cell gave way. The spread itself: every sample inside each
 //! step's range, no range from the first step a sample misses, the same with any thread
-//! count. The unicycle (its only set a goal box at 10 s) is proved with it, and its
-//! sampled trajectories lie in the reported flowpipe.
+//! count. The unicycle (its only set a goal box at 10 s) is proved with it (and with
+//! symbolic remainders), and its sampled trajectories lie in the reported flowpipe.
 
 mod common;
 
@@ -104,6 +104,11 @@ fn the_unicycle_is_proved_with_cells_failing_where_they_diverge() {
     assert_eq!(v.status.code(), Some(0));
     let cells = block["stats"]["cells"].as_u64().unwrap_or(u64::MAX);
     assert!(cells <= 200, "{cells} cell runs");
+    // Its split cells succeed only with symbolic remainders (the partition's last rung),
+    // so the samples below check those flowpipes too.
+    let rounds = block["tuning"]["rounds"].as_array().expect("rounds");
+    let symbolic: u64 = rounds.iter().map(|r| r["symbolic"].as_u64().unwrap_or(0)).sum();
+    assert!(symbolic >= 1, "no cell needed symbolic remainders: {rounds:?}");
     let s = hnnc(&["simulate", spec, "--samples", "400", "--out", &o]);
     assert_eq!(s.status.code(), Some(0), "{}", String::from_utf8_lossy(&s.stderr));
     let sim: Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("samples")).expect("JSON");

@@ -18,6 +18,9 @@ use proptest::test_runner::{Config, TestRng, TestRunner};
 /// Bound on the RK4 reference error (steps of at most 2e-3 over a few seconds: ~1e-11).
 const SIM_TOL: f64 = 1e-9;
 
+/// Largest end-set width over the sampled spread for a model input with a remainder.
+const END_RATIO_MODEL_INPUT: f64 = 1.3;
+
 /// Trajectories checked with the rigorous interval evaluation of the models.
 const RIGOROUS_TRAJECTORIES: usize = 100;
 
@@ -176,6 +179,35 @@ fn double_integrator_with_interval_input() {
     );
     assert!(c.end_ratio < 1.0 + 1e-9, "end ratio {}", c.end_ratio);
     assert!(c.segment_ratio < 1.15, "segment ratio {}", c.segment_ratio);
+}
+
+#[test]
+fn model_input_remainder_is_one_value_per_trajectory() {
+    // u = 0.2 + 0.5 w + r: w a constant third state, r in [-0.05, 0.05] one number per
+    // trajectory (a network bound's remainder). With symbolic remainders r is a variable
+    // inside each step, so a narrower variable (or a remainder forgotten between
+    // sub-steps) fails the samples at r's ends; both ways are sound, the variable tighter.
+    let init = [iv(0.0, 0.2), iv(1.0, 1.1), iv(-0.1, 0.1)];
+    let r = iv(-0.05, 0.05);
+    let tms = TaylorModel::from_box(&init, 4).unwrap();
+    let u = tms[2].mul_scalar(0.5).add_interval(iv(0.15, 0.25));
+    assert!(u.remainder().width_up() > 0.099);
+    let rhs = vec![Expr::state(1), -(Expr::state(0).sin()) + Expr::input(0), Expr::constant(0.0)];
+    let f = |x: &[f64], e: &[f64]| vec![x[1], -x[0].sin() + 0.2 + 0.5 * x[2] + e[0], 0.0];
+    let mut ratios = Vec::new();
+    for symbolic_remainders in [false, true] {
+        let s = FlowSettings { order: 4, max_step: 0.25, symbolic_remainders, ..FlowSettings::default() };
+        let fps = flowpipe_steps(&rhs, &tms, &[Input::Model(u.clone())], &[], 0.5, 4, &s).unwrap();
+        let c = check(&fps, &f, &init, &[r], 0.5, 1000);
+        eprintln!(
+            "model input with remainder (symbolic {symbolic_remainders}): {} samples, segment ratio {:.4}, \
+             end ratio {:.6}",
+            c.samples, c.segment_ratio, c.end_ratio
+        );
+        ratios.push(c.end_ratio);
+    }
+    assert!(ratios[1] < END_RATIO_MODEL_INPUT, "end ratio {}", ratios[1]);
+    assert!(ratios[1] < ratios[0], "the symbolic remainder is not tighter: {ratios:?}");
 }
 
 #[test]

@@ -11,7 +11,7 @@ use super::sets::{
 };
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
-use crate::numeric::taylor::{Absorbed, absorb};
+use crate::numeric::taylor::{Absorbed, MAX_VARS, TmError, absorb, rebox_noise};
 use crate::numeric::{Chunking, FlowError, Input, Interval, TaylorModel, flowpipe_until, flowpipe_wrapped, stiffness};
 
 /// Time pieces a segment is cut into when its whole enclosure may meet a set.
@@ -99,7 +99,7 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
             why,
         }
     };
-    let x0 = TaylorModel::from_box(&cell.bounds, ctx.order).map_err(|e| {
+    let x0 = initial_models(ctx, &cell.bounds).map_err(|e| {
         fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[], None)
     })?;
     let track =
@@ -143,6 +143,18 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         done.push(l.track);
     }
     Ok(done)
+}
+
+/// The cell's box as models in its variables, followed, with symbolic remainders (where
+/// they fit beside time), by one noise variable per state that no model uses yet
+/// ([`absorb_end`] re-boxes each step's remainders into them).
+fn initial_models(ctx: &Ctx<'_>, bounds: &[Interval]) -> Result<Vec<TaylorModel>, TmError> {
+    let x0 = TaylorModel::from_box(bounds, ctx.order)?;
+    let d = bounds.len();
+    if ctx.settings.symbolic_remainders && 2 * d < MAX_VARS {
+        return x0.iter().map(|m| m.extend_vars(2 * d)).collect();
+    }
+    Ok(x0)
 }
 
 /// The tracks one step leaves going, and those it finished (every state in a goal).
@@ -339,18 +351,26 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
     }
     // The end's interval remainders absorbed (shrink wrapped or re-boxed), so the next
     // steps carry them with their dependencies.
-    let (x, frame) = absorb_end(fp.end, from.frame);
+    let (x, frame) = absorb_end(fp.end, from.frame, ctx.settings.symbolic_remainders);
     Ok(Live { x, frame, branch, track })
 }
 
-/// The step's end with its remainders absorbed ([`absorb`]), and the sensitivity of its
-/// variables to the cell's (`None`: they are the cell's), composed with the one so far.
-fn absorb_end(end: Vec<TaylorModel>, frame: Option<&[f64]>) -> (Vec<TaylorModel>, Option<Vec<f64>>) {
+/// The step's end with its remainders absorbed, and the sensitivity of its variables to
+/// the cell's (`None`: they are the cell's), composed with the one so far. With noise
+/// variables ([`initial_models`]) the remainders are re-boxed into them and the cell's
+/// variables stay; otherwise they are shrink wrapped or re-boxed ([`absorb`]).
+fn absorb_end(end: Vec<TaylorModel>, frame: Option<&[f64]>, noise: bool) -> (Vec<TaylorModel>, Option<Vec<f64>>) {
+    let d = end.len();
+    if let Some(nvars) = end.first().map(TaylorModel::nvars)
+        && noise
+        && nvars == 2 * d
+    {
+        return (rebox_noise(&end, d..nvars).unwrap_or(end), frame.map(<[f64]>::to_vec));
+    }
     match absorb(&end) {
         None => (end, frame.map(<[f64]>::to_vec)),
         Some(Absorbed::Inflated(x)) => (x, frame.map(<[f64]>::to_vec)),
         Some(Absorbed::Reboxed(r)) => {
-            let d = end.len();
             let frame = match frame {
                 None => r.frame,
                 Some(f) => {

@@ -283,6 +283,21 @@ impl Ctx<'_> {
         Ctx { settings: FlowSettings { order, ..self.settings.clone() }, order, ..self.clone() }
     }
 
+    /// The costlier contexts a failing cell is retried in before it is split: the raised
+    /// Taylor-model order (when above the context's), then that order with symbolic
+    /// remainders (`FlowSettings::symbolic_remainders`; TORA's chain `x4' = u` carries
+    /// the network's remainder through every later step, which intervals wrap).
+    pub fn rungs(&self) -> Vec<Self> {
+        let order = self.order.max(RAISED_ORDER);
+        let mut rungs: Vec<Self> = (self.order < order).then(|| self.at_order(order)).into_iter().collect();
+        if !self.settings.symbolic_remainders {
+            let mut symbolic = self.at_order(order);
+            symbolic.settings.symbolic_remainders = true;
+            rungs.push(symbolic);
+        }
+        rungs
+    }
+
     /// The absolute time interval of control step `k`'s start.
     pub fn step_time(&self, k: usize) -> Interval {
         Interval::point(k as f64) * self.period

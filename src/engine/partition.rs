@@ -2,7 +2,8 @@
 //!
 //! The set is kept per branch as boxes at a control step. A group (step, branch) is
 //! gridded into cells, every cell is advanced (in parallel) for the group's round length,
-//! a failing cell is retried at the raised Taylor-model order and, failing again, bisected
+//! a failing cell is retried at the raised Taylor-model order, then with symbolic
+//! remainders as well ([`Ctx::rungs`]) and, failing again, bisected
 //! along the state that contributes most and retried, and the
 //! boxes where tracks stop are unioned per (step, branch) and gridded again. Tuning: a
 //! round that needed no split coarsens the grid one level per state and doubles the round
@@ -11,7 +12,7 @@
 //! does not depend on the number of threads.
 
 use super::cell::{Cell, End, Failure, reach};
-use super::{Ctx, Falsifier, RAISED_ORDER, Stats, Why};
+use super::{Ctx, Falsifier, Stats, Why};
 use crate::numeric::Interval;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -37,6 +38,8 @@ pub struct Round {
     pub splits: usize,
     /// Cells whose round was cut short (re-gridded earlier) after failing late.
     pub shortened: usize,
+    /// Cell runs that succeeded with symbolic remainders (the ladder's last rung).
+    pub symbolic: usize,
     pub steps: usize,
     pub levels: Vec<u32>,
 }
@@ -93,7 +96,10 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
     let first = grid(&[(initial.to_vec(), initial.to_vec())], counts);
     pending.insert((0, Vec::new()), Group { boxes: first, levels, steps: horizon });
     let mut first_round = true;
-    let raised = (ctx.order < RAISED_ORDER).then(|| ctx.at_order(RAISED_ORDER));
+    // The contexts a failing cell climbs; once a cell of a wave succeeded only on a rung,
+    // later waves start there (decided between waves, so whatever the threads).
+    let ladder: Vec<Ctx<'_>> = std::iter::once(ctx.clone()).chain(ctx.rungs()).collect();
+    let mut floor = 0;
     while let Some(((step, branch), group)) = pending.pop_first() {
         if step >= horizon {
             continue;
@@ -145,6 +151,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
             cells: 0,
             splits: 0,
             shortened: 0,
+            symbolic: 0,
             steps: group.steps.max(1),
             levels: group.levels.clone(),
         };
@@ -161,7 +168,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
             let results: Vec<_> = wave
                 .par_iter()
                 .map(|c| {
-                    let r = reach_raising(ctx, raised.as_ref(), c);
+                    let (r, rung) = reach_climbing(&ladder, floor, c);
                     if let Some(p) = ctx.progress {
                         let reached = match &r {
                             Ok(_) => (c.step + c.steps).min(horizon),
@@ -170,6 +177,15 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         p.step.fetch_max(reached, Ordering::Relaxed);
                         p.cells.fetch_add(1, Ordering::Relaxed);
                         p.pending.fetch_sub(1, Ordering::Relaxed);
+                    }
+                    (r, rung)
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .map(|(r, rung)| {
+                    if r.is_ok() {
+                        floor = floor.max(rung);
+                        round.symbolic += usize::from(ladder[rung].settings.symbolic_remainders);
                     }
                     r
                 })
@@ -374,12 +390,21 @@ pub(crate) fn grid(boxes: &[(Vec<Interval>, Vec<Interval>)], counts: &[usize]) -
     }
 }
 
-/// A cell's run at the context's order and, where its enclosure fails in a way a split
-/// could help, once more at the raised order (whose answer then stands, success or the
-/// failure that guides the split).
-fn reach_raising(ctx: &Ctx<'_>, raised: Option<&Ctx<'_>>, cell: &Cell) -> super::cell::Outcome {
-    match (reach(ctx, cell), raised) {
-        (Err(f), Some(raised)) if f.why.splits() && !ctx.out_of_time() => reach(raised, cell),
-        (r, _) => r,
+/// A cell's run on rung `floor` of `ladder` and, while its enclosure fails in a way a
+/// split could help, once more on each costlier rung, rung `r` only for a cell bisected
+/// at least `r - 1` times (a split is cheaper than a costlier rung where it suffices):
+/// the last answer (success or the failure that guides the split) and its rung.
+fn reach_climbing(ladder: &[Ctx<'_>], floor: usize, cell: &Cell) -> (super::cell::Outcome, usize) {
+    let mut rung = floor.min(ladder.len() - 1);
+    let mut outcome = reach(&ladder[rung], cell);
+    while rung + 1 < ladder.len() && rung <= cell.depth as usize {
+        match &outcome {
+            Err(f) if f.why.splits() && !ladder[0].out_of_time() => {
+                rung += 1;
+                outcome = reach(&ladder[rung], cell);
+            }
+            _ => break,
+        }
     }
+    (outcome, rung)
 }

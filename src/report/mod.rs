@@ -87,6 +87,9 @@ pub struct RoundReport {
     pub splits: usize,
     /// Cells re-gridded earlier than the round length after failing late.
     pub shortened: usize,
+    /// Cell runs that succeeded only with symbolic remainders (0 in reports before them).
+    #[serde(default)]
+    pub symbolic: usize,
     /// Control steps the round's cells were advanced before re-gridding.
     pub steps: usize,
     /// Grid level per state (the round's cells are about `2^-level` of its set's extent).
@@ -280,6 +283,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
                     cells: x.cells,
                     splits: x.splits,
                     shortened: x.shortened,
+                    symbolic: x.symbolic,
                     steps: x.steps,
                     levels: x.levels.clone(),
                 })

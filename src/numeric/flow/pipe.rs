@@ -15,7 +15,10 @@ pub enum Input {
     /// models).
     Interval(Interval),
     /// Held constant over the step: a function of the cell variables (same variable count
-    /// as the initial models).
+    /// as the initial models). With `FlowSettings::symbolic_remainders` its remainder is
+    /// a symbolic variable inside the step: the input's distance to the polynomial is one
+    /// number per trajectory, the same at every time of the step, which an interval
+    /// remainder of the Picard iterates loses (forgotten in the returned models).
     Model(TaylorModel),
     /// Any measurable signal with values in the interval, varying arbitrarily in time (a
     /// disturbance): a model with no polynomial part and the interval as its remainder,
@@ -137,11 +140,11 @@ pub fn flowpipe_until(
 ) -> Result<Flowpipe, FlowError> {
     let ncell = check(rhs, init, inputs, params, h, settings)?;
     // Variables: cell variables, then time, then one symbolic variable per non-degenerate
-    // interval input or parameter (while they fit), so that uncertainty stays correlated
-    // within the control step; they are forgotten (substituted by [-1, 1]) in the
-    // returned models.
+    // interval input, model input remainder or parameter (while they fit), so that
+    // uncertainty stays correlated within the control step; they are forgotten
+    // (substituted by [-1, 1]) in the returned models.
     let nt = ncell + 1;
-    let wanted = inputs.iter().filter(|u| matches!(u, Input::Interval(iv) if iv.width_up() > 0.0)).count()
+    let wanted = inputs.iter().filter(|u| uncertain_width(u, settings) > 0.0).count()
         + params.iter().filter(|p| p.width_up() > 0.0).count();
     let symbolic = nt + wanted <= MAX_VARS;
     let nv = if symbolic { nt + wanted } else { nt };
@@ -150,7 +153,7 @@ pub fn flowpipe_until(
     let mut x: Vec<TaylorModel> = init.iter().map(embed).collect::<Result<_, _>>()?;
     let mut next_var = nt;
     let mut uncertain = |iv: Interval| -> Result<TaylorModel, FlowError> {
-        if symbolic && iv.width_up() > 0.0 {
+        if symbolic && iv.width_up() > 0.0 && iv.is_bounded() {
             next_var += 1;
             Ok(affine_variable(nv, order, next_var - 1, iv)?)
         } else {
@@ -161,6 +164,10 @@ pub fn flowpipe_until(
     for u in inputs {
         us.push(match u {
             Input::Interval(iv) => uncertain(*iv)?,
+            // m = p + r with r in the remainder: p + (the variable over r)
+            Input::Model(m) if symbolic && settings.symbolic_remainders => {
+                embed(&m.with_remainder(Interval::ZERO))?.add(&uncertain(m.remainder())?)?
+            }
             Input::Model(m) => embed(m)?,
             Input::Signal(iv) => TaylorModel::constant(nv, order, *iv)?,
         });
@@ -237,6 +244,17 @@ pub fn flowpipe_until(
         t_lo = add_down(t_lo, d);
         t_hi = add_up(t_hi, d);
         delta = (d * 1.5).min(settings.max_step);
+    }
+}
+
+/// The width of the part of an input held constant over the step but unknown that a
+/// symbolic variable holds: an interval's, a model's remainder's when remainders are
+/// symbolic (0 for a signal, which no variable can hold).
+fn uncertain_width(u: &Input, settings: &FlowSettings) -> f64 {
+    match u {
+        Input::Interval(iv) => iv.width_up(),
+        Input::Model(m) if settings.symbolic_remainders => m.remainder().width_up(),
+        Input::Model(_) | Input::Signal(_) => 0.0,
     }
 }
 

@@ -30,6 +30,12 @@ pub struct FlowSettings {
     /// Most sub-steps one flowpipe may take before it gives up (a set that only verifies
     /// at tiny steps is better split by the caller than integrated slowly).
     pub max_segments: usize,
+    /// Remainders kept as variables (POLAR's symbolic remainders): inside a step a model
+    /// input's remainder is a variable too ([`super::Input::Model`]), and the engine gives
+    /// each cell one noise variable per state, into which every step's end remainders are
+    /// re-boxed (`taylor::rebox_noise`) instead of being wrapped into the cell's
+    /// variables. Tighter over long horizons, costlier per step.
+    pub symbolic_remainders: bool,
 }
 
 impl Default for FlowSettings {
@@ -45,6 +51,7 @@ impl Default for FlowSettings {
             cutoff: 1e-18,
             hull_ldb_iterations: 3,
             max_segments: usize::MAX,
+            symbolic_remainders: false,
         }
     }
 }
