@@ -284,14 +284,18 @@ impl Ctx<'_> {
     }
 
     /// The costlier contexts a failing cell is retried in before it is split: the raised
-    /// Taylor-model order (when above the context's), then that order with symbolic
-    /// remainders (`FlowSettings::symbolic_remainders`; TORA's chain `x4' = u` carries
-    /// the network's remainder through every later step, which intervals wrap).
+    /// Taylor-model order (when above the context's), then symbolic remainders at the
+    /// context's own order (`FlowSettings::symbolic_remainders`: twice the variables, so
+    /// order 5 there made a double pendulum step outlast its time limit by 40 s; TORA
+    /// reached step 13 in 40 s at 4, in 150 s at 5; TORA's chain `x4' = u` carries
+    /// the network's remainder through every later step, which intervals wrap), where a
+    /// noise variable per state fits beside the cell's and time (not for QUAD's 12
+    /// states, where the rung would only repeat the one before).
     pub fn rungs(&self) -> Vec<Self> {
         let order = self.order.max(RAISED_ORDER);
         let mut rungs: Vec<Self> = (self.order < order).then(|| self.at_order(order)).into_iter().collect();
-        if !self.settings.symbolic_remainders {
-            let mut symbolic = self.at_order(order);
+        if !self.settings.symbolic_remainders && 2 * self.plan.system.states.len() < numeric::taylor::MAX_VARS {
+            let mut symbolic = self.clone();
             symbolic.settings.symbolic_remainders = true;
             rungs.push(symbolic);
         }
