@@ -11,7 +11,7 @@
 mod common;
 
 use common::rk4;
-use hnnc::numeric::{Expr, FlowSettings, Flowpipe, Input, Interval, TaylorModel, flowpipe, flowpipe_steps};
+use hnnc::numeric::{Expr, FlowError, FlowSettings, Flowpipe, Input, Interval, TaylorModel, flowpipe, flowpipe_steps};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRng, TestRunner};
 
@@ -356,6 +356,17 @@ fn failures_are_typed_errors() {
     assert!(flowpipe(&rhs, &init, &[], &[], 0.1, &s).is_err());
     assert!(flowpipe(&[Expr::input(0)], &init, &[], &[], 0.1, &s).is_err());
     assert!(flowpipe(&[Expr::state(0)], &init, &[], &[], -1.0, &s).is_err());
+    // a deadline that has passed stops the flowpipe before its first sub-step; one ahead
+    // changes nothing
+    let init = TaylorModel::from_box(&[iv(0.5, 1.0)], 4).unwrap();
+    let now = std::time::Instant::now();
+    let late = FlowSettings { deadline: Some(now), ..s.clone() };
+    assert_eq!(flowpipe(&[Expr::constant(1.0)], &init, &[], &[], 1.0, &late), Err(FlowError::Deadline));
+    let ahead = FlowSettings { deadline: Some(now + std::time::Duration::from_secs(3600)), ..s.clone() };
+    assert_eq!(
+        flowpipe(&[Expr::constant(1.0)], &init, &[], &[], 1.0, &ahead),
+        flowpipe(&[Expr::constant(1.0)], &init, &[], &[], 1.0, &s)
+    );
 }
 
 proptest! {

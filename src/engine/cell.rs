@@ -303,7 +303,10 @@ struct StepStart<'a> {
 fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: Track) -> Result<Live, StepError> {
     let x = from.x;
     let (inputs, x0) = control_inputs(ctx, from.eval, x, m).map_err(|w| (w, x.to_vec()))?;
-    let fp = flow(ctx, &x0, &inputs).map_err(|e| (Why::Flow(super::flow_words(&e)), x.to_vec()))?;
+    let fp = flow(ctx, &x0, &inputs).map_err(|e| {
+        let why = if e == FlowError::Deadline { Why::TimeLimit } else { Why::Flow(super::flow_words(&e)) };
+        (why, x.to_vec())
+    })?;
     let mut branch = from.branch.to_vec();
     if let Some(m) = m
         && branch.last() != Some(&m)
@@ -418,6 +421,9 @@ const FALLBACK_CHUNKS: u64 = 1 << 10;
 /// size, and splitting is cheaper than chunks.
 fn flow(ctx: &Ctx<'_>, x0: &[TaylorModel], inputs: &[Input]) -> Result<crate::numeric::Flowpipe, FlowError> {
     flowpipe_until(&ctx.flow, x0, inputs, &ctx.params, ctx.period, &ctx.settings).or_else(|e| {
+        if e == FlowError::Deadline {
+            return Err(e);
+        }
         let lh = stiffness(&ctx.flow, x0, inputs, &ctx.params) * ctx.period.hi();
         if lh.is_nan() || lh <= ctx.settings.max_segments as f64 / 4.0 {
             return Err(e);

@@ -486,6 +486,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         },
         min_step: period.hi() / 1024.0,
         max_segments: MAX_SEGMENTS,
+        deadline,
         ..FlowSettings::default()
     };
     let ctx = Ctx {
@@ -509,8 +510,10 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         },
     };
     // A candidate counts only once the validated replay proves it, from a start inside
-    // the initial set (`start_box`); one trajectory is followed at the raised order.
-    let replay_ctx = ctx.at_order(RAISED_ORDER);
+    // the initial set (`start_box`); one trajectory is followed at the raised order, to
+    // its end (a proof is not cut off by the time limit).
+    let mut replay_ctx = ctx.at_order(RAISED_ORDER);
+    replay_ctx.settings.deadline = None;
     let replays = AtomicUsize::new(0);
     let validate = |c: &Counterexample| -> Result<Proof, String> {
         if let Err(why) = &flow {

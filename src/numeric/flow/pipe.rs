@@ -185,6 +185,9 @@ pub fn flowpipe_until(
     let (mut t_lo, mut t_hi) = (0.0f64, 0.0f64); // encloses the exact elapsed time
     let mut delta = settings.max_step.min(h.hi());
     loop {
+        if settings.deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            return Err(FlowError::Deadline);
+        }
         if segments.len() >= settings.max_segments {
             return Err(FlowError::TooManySegments { at: t_lo, limit: settings.max_segments });
         }

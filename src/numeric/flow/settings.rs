@@ -36,6 +36,10 @@ pub struct FlowSettings {
     /// re-boxed (`taylor::rebox_noise`) instead of being wrapped into the cell's
     /// variables. Tighter over long horizons, costlier per step.
     pub symbolic_remainders: bool,
+    /// Once this instant has passed, a flowpipe stops with [`FlowError::Deadline`]
+    /// (checked before every sub-step), so a caller's time limit holds inside a long
+    /// control step too.
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for FlowSettings {
@@ -52,6 +56,7 @@ impl Default for FlowSettings {
             hull_ldb_iterations: 3,
             max_segments: usize::MAX,
             symbolic_remainders: false,
+            deadline: None,
         }
     }
 }
@@ -87,6 +92,8 @@ pub enum FlowError {
         /// Last step size tried.
         step: f64,
     },
+    /// `FlowSettings::deadline` passed.
+    Deadline,
 }
 
 impl fmt::Display for FlowError {
@@ -101,6 +108,7 @@ impl fmt::Display for FlowError {
             FlowError::NotVerified { at, step } => {
                 write!(f, "remainder not verified at t = {at} with step {step}")
             }
+            FlowError::Deadline => write!(f, "the time limit was reached"),
         }
     }
 }
