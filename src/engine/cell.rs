@@ -151,10 +151,15 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
 fn initial_models(ctx: &Ctx<'_>, bounds: &[Interval]) -> Result<Vec<TaylorModel>, TmError> {
     let x0 = TaylorModel::from_box(bounds, ctx.order)?;
     let d = bounds.len();
-    if ctx.settings.symbolic_remainders && 2 * d < MAX_VARS {
+    if ctx.settings.symbolic_remainders && noise_fits(d) {
         return x0.iter().map(|m| m.extend_vars(2 * d)).collect();
     }
     Ok(x0)
+}
+
+/// Whether a cell of `d` states has room for `d` noise variables beside its own and time.
+pub(super) fn noise_fits(d: usize) -> bool {
+    2 * d < MAX_VARS
 }
 
 /// The tracks one step leaves going, and those it finished (every state in a goal).

@@ -294,7 +294,7 @@ impl Ctx<'_> {
     pub fn rungs(&self) -> Vec<Self> {
         let order = self.order.max(RAISED_ORDER);
         let mut rungs: Vec<Self> = (self.order < order).then(|| self.at_order(order)).into_iter().collect();
-        if !self.settings.symbolic_remainders && 2 * self.plan.system.states.len() < numeric::taylor::MAX_VARS {
+        if !self.settings.symbolic_remainders && cell::noise_fits(self.plan.system.states.len()) {
             let mut symbolic = self.clone();
             symbolic.settings.symbolic_remainders = true;
             rungs.push(symbolic);
@@ -510,8 +510,9 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         },
     };
     // A candidate counts only once the validated replay proves it, from a start inside
-    // the initial set (`start_box`); one trajectory is followed at the raised order, to
-    // its end (a proof is not cut off by the time limit).
+    // the initial set (`start_box`); one trajectory is followed at the raised order. It
+    // checks the time limit between control steps only, as before flowpipes had one: a
+    // step under way is not cut off.
     let mut replay_ctx = ctx.at_order(RAISED_ORDER);
     replay_ctx.settings.deadline = None;
     let replays = AtomicUsize::new(0);

@@ -103,8 +103,8 @@ pub fn taylor_enclose(net: &Network, inputs: &[TaylorModel], order: u32) -> Resu
     let mut symbols = a.iter().map(|v| v.g.len()).max().unwrap_or(0);
     for layer in &net.layers {
         let ibp = affine(layer, &ranges);
-        let tms: Vec<TaylorModel> = a.iter().map(|v| v.tm.clone()).collect();
-        let shared: Vec<Vec<f64>> = a.iter().map(|v| v.g.clone()).collect();
+        // the layer's values are read once, by the affine image: moved, not copied
+        let (tms, shared): (Vec<TaylorModel>, Vec<Vec<f64>>) = a.drain(..).map(|v| (v.tm, v.g)).unzip();
         let rows = affine_image(nvars, order, &layer.weights, &layer.bias, &tms, &shared)?;
         let mut next = Vec::with_capacity(layer.rows);
         let mut next_ranges = Vec::with_capacity(layer.rows);
