@@ -88,3 +88,38 @@ fn the_report_reads_back() {
     let last = &back.results[0].flowpipe[49].bounds;
     assert!(last[0][0] >= -0.2 && last[0][1] <= 0.2, "{last:?}");
 }
+
+/// A step's box tightens only the segments that could hold its ends, and is the same box
+/// as tightening every segment: on a flowpipe of a nonlinear plant (the Van der Pol
+/// oscillator) over many segments, whose term-wise boxes are wider than the tightened.
+#[test]
+fn the_lazy_step_box_is_the_box_of_every_tightened_segment() {
+    use hnnc::engine::sets::{segments_hull, tight_hull};
+    use hnnc::numeric::{Expr, FlowSettings, Interval, Segment, TaylorModel, flowpipe};
+    let iv = |lo: f64, hi: f64| Interval::new(lo, hi).unwrap();
+    let (x, y) = (Expr::state(0), Expr::state(1));
+    let rhs = vec![y.clone(), Expr::constant(1.0) * (Expr::constant(1.0) - x.clone().pow(2)) * y.clone() - x.clone()];
+    let init = TaylorModel::from_box(&[iv(1.25, 1.55), iv(2.28, 2.32)], 4).unwrap();
+    let settings = FlowSettings { order: 4, max_step: 0.05, hull_ldb_iterations: 0, ..FlowSettings::default() };
+    let fp = flowpipe(&rhs, &init, &[], &[], 1.5, &settings).unwrap();
+    assert!(fp.segments.len() >= 20, "{}", fp.segments.len());
+    let every: Vec<Vec<Interval>> = fp.segments.iter().map(tight_hull).collect();
+    let eager: Vec<Interval> = (0..2).map(|i| every.iter().skip(1).fold(every[0][i], |h, b| h.hull(b[i]))).collect();
+    assert_eq!(segments_hull(&fp.segments), Some(eager));
+    let tighter = fp.segments.iter().zip(&every).any(|(s, t)| s.hull.iter().zip(t).any(|(a, b)| a != b));
+    assert!(tighter, "no segment's box tightens: the test cannot tell the lazy box from the cheap one");
+    assert_eq!(segments_hull(&[]), None);
+    // The segment with the lowest term-wise end is not the one with the lowest tightened
+    // end: `2 z0 + z0 z1 / 2 + z1 / 2` is bounded by -3 term-wise and by about -2
+    // tightened (its minimum), `-2.5 + z0 / 10` by -2.6 either way.
+    let segment = |terms: &[(Vec<u32>, f64)]| {
+        let m = TaylorModel::from_terms(2, 4, terms).unwrap();
+        Segment { t: Interval::ZERO, start: 0.0, step: 0.1, hull: vec![m.bound()], models: vec![m] }
+    };
+    let a = segment(&[(vec![1, 0], 2.0), (vec![1, 1], 0.5), (vec![0, 1], 0.5)]);
+    let b = segment(&[(vec![0, 0], -2.5), (vec![1, 0], 0.1)]);
+    assert!(a.hull[0].lo() < b.hull[0].lo() && tight_hull(&a)[0].lo() > b.hull[0].lo(), "{:?}", tight_hull(&a));
+    let pair = [a, b];
+    let eager = tight_hull(&pair[0])[0].hull(tight_hull(&pair[1])[0]);
+    assert_eq!(segments_hull(&pair), Some(vec![eager]));
+}

@@ -6,8 +6,8 @@
 
 use super::lower::{Eval, saturate};
 use super::sets::{
-    LDB_ITERATIONS, active_part, box_may_meet, constraint_models, contributions, may_meet, piece_time, surely_inside,
-    tau_piece, time_piece,
+    LDB_ITERATIONS, active_part, box_may_meet, constraint_models, contributions, may_meet, piece_time,
+    segment_may_meet, segments_hull, surely_inside, tau_piece, tight_hull, time_piece,
 };
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
@@ -331,7 +331,7 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
     for seg in &fp.segments {
         // Each set over the times it counts (a `during` window cuts the segment's time).
         for target in &ctx.targets {
-            if !box_may_meet(&target.set, &seg.hull) {
+            if !segment_may_meet(&target.set, seg) {
                 continue;
             }
             if let Some((part, tau)) = active_part(&target.set, seg, start)
@@ -349,9 +349,11 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
             }
         }
         segment_window_evidence(ctx, seg, &mut track);
+    }
+    if let Some(b) = segments_hull(&fp.segments) {
         hull = Some(match hull {
-            None => seg.hull.clone(),
-            Some(h) => h.iter().zip(&seg.hull).map(|(a, b)| a.hull(*b)).collect(),
+            None => b,
+            Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
         });
     }
     if let Some(h) = hull {
@@ -465,9 +467,13 @@ fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: 
         if !box_may_meet(&win.avoid, &seg.hull) {
             continue;
         }
+        let tight = tight_hull(seg);
+        if !box_may_meet(&win.avoid, &tight) {
+            continue;
+        }
         let range = win.range.outer();
         let tol = (range.hi - range.lo).abs() * WINDOW_RESOLUTION;
-        let hull = seg.hull[win.state];
+        let hull = tight[win.state];
         let mut found: Vec<(Interval, Vec<TaylorModel>)> = Vec::new();
         let mut stack = vec![(Interval::UNIT, 0u32)];
         while let Some((piece, depth)) = stack.pop() {

@@ -8,7 +8,7 @@
 
 use super::cell::{control_inputs, jump, step_modes};
 use super::lower::Eval;
-use super::sets::{box_may_meet, may_meet, piece_time, surely_inside, surely_outside, tau_piece};
+use super::sets::{may_meet, piece_time, segment_may_meet, surely_inside, surely_outside, tau_piece};
 use super::{Ctx, Why};
 use crate::numeric::taylor::shrink_wrap;
 use crate::numeric::{Chunking, FlowSettings, Input, Interval, Segment, TaylorModel, flowpipe_wrapped};
@@ -150,7 +150,7 @@ fn flow<'p>(
     for seg in &fp.segments {
         for u in &ctx.plan.setup.unsafe_sets {
             let search = Search { set: u, seg, t0: t, may: may_meet, proves: surely_inside };
-            if box_may_meet(u, &seg.hull)
+            if segment_may_meet(u, seg)
                 && let Some((entry, state)) = search.first()
             {
                 return Ok((fp.end, Some((u, entry, state))));

@@ -100,6 +100,60 @@ pub fn box_may_meet(set: &SetPlan, b: &[Interval]) -> bool {
     })
 }
 
+/// Domain reductions of the linear dominated bounder for a segment's box.
+const HULL_LDB_ITERATIONS: usize = 3;
+
+/// A segment's hull of state `i` tightened by the linear dominated bounder. The
+/// flowpipe's own hull is the term-wise bound: most segments are far from every set, and
+/// tightening all of them was a quarter of a TORA cell's time.
+fn tight_state(seg: &Segment, i: usize) -> Interval {
+    let cheap = seg.hull[i];
+    seg.models.get(i).map_or(cheap, |m| m.bound_ldb(HULL_LDB_ITERATIONS).intersect(cheap).unwrap_or(cheap))
+}
+
+/// Whether the segment's box may meet `set`: its cheap hull first, then, only if that
+/// meets it, the tightened one.
+pub fn segment_may_meet(set: &SetPlan, seg: &Segment) -> bool {
+    box_may_meet(set, &seg.hull) && box_may_meet(set, &tight_hull(seg))
+}
+
+/// The segment's box, every state tightened ([`tight_state`]).
+pub fn tight_hull(seg: &Segment) -> Vec<Interval> {
+    (0..seg.hull.len()).map(|i| tight_state(seg, i)).collect()
+}
+
+/// The hull of the segments' tightened boxes, tightening only the segments whose cheap
+/// bound could still hold an end of it: a tightened bound lies inside the cheap one, so
+/// once the segments are taken by their cheap ends, none past the best tightened end can
+/// move it. The same box as tightening every segment. `None` without segments.
+pub fn segments_hull(segs: &[Segment]) -> Option<Vec<Interval>> {
+    let d = segs.first()?.hull.len();
+    let mut order: Vec<usize> = (0..segs.len()).collect();
+    let mut out = Vec::with_capacity(d);
+    for i in 0..d {
+        let mut tight: Vec<Option<Interval>> = vec![None; segs.len()];
+        let mut at = |j: usize| *tight[j].get_or_insert_with(|| tight_state(&segs[j], i));
+        order.sort_by(|&a, &b| segs[a].hull[i].lo().total_cmp(&segs[b].hull[i].lo()));
+        let mut lo = f64::INFINITY;
+        for &j in &order {
+            if segs[j].hull[i].lo() >= lo {
+                break;
+            }
+            lo = lo.min(at(j).lo());
+        }
+        order.sort_by(|&a, &b| segs[b].hull[i].hi().total_cmp(&segs[a].hull[i].hi()));
+        let mut hi = f64::NEG_INFINITY;
+        for &j in &order {
+            if segs[j].hull[i].hi() <= hi {
+                break;
+            }
+            hi = hi.max(at(j).hi());
+        }
+        out.push(Interval::from_bounds(lo, hi));
+    }
+    Some(out)
+}
+
 /// The segment models restricted to the `k`-th of `pieces` equal parts of its time
 /// variable `tau` (the last variable).
 pub fn time_piece(models: &[TaylorModel], k: usize, pieces: usize) -> Option<Vec<TaylorModel>> {
