@@ -269,3 +269,25 @@ fn products_carry_their_coefficient_rounding() {
     }
     assert!(missed > 0, "the exact values are doubles: the test cannot fail");
 }
+
+/// The division of integration is rounded and the rounding is in the remainder:
+/// `integral_{-1}^{z} c s^e ds = c (z^(e+1) + 1) / (e+1)` for `1 s^2` and `0.1 s^4` has the
+/// coefficients 1/3 and 0.1/5, which are not doubles; at `z = 0` and `z = 1` the
+/// polynomial's evaluation is exact, so without the remainder the model misses the value.
+#[test]
+fn integration_carries_its_division_rounding() {
+    let mut missed = 0;
+    for (c, e) in [(1.0, 2usize), (0.1, 4)] {
+        let f = TaylorModel::from_terms(1, 8, &[(vec![e as u32], c)]).unwrap();
+        assert_eq!(f.remainder(), Interval::ZERO, "the integrand is exact");
+        let fi = f.integrate(0).unwrap();
+        for z in [-0.5, 0.0, 0.25, 1.0] {
+            let zb = big(z);
+            let power = (0..e).fold(zb.clone(), |a, _| a.mul_full_prec(&zb)); // z^(e+1)
+            let exact = big(c).mul_full_prec(&power.add(&big(1.0), P, RM)).div(&big((e + 1) as f64), P, RM);
+            assert!(contains_big(fi.eval_point(&[z]), &exact), "{c} s^{e}: {} at z = {z}", fi.eval_point(&[z]));
+            missed += usize::from(!contains_big(fi.with_remainder(Interval::ZERO).eval_point(&[z]), &exact));
+        }
+    }
+    assert!(missed > 0, "the exact values are doubles: the test cannot fail");
+}

@@ -1,7 +1,7 @@
 //! Right-hand-side expressions and their evaluation on Taylor models.
 
 use crate::numeric::interval::Interval;
-use crate::numeric::taylor::{TaylorModel, TmError, Univariate};
+use crate::numeric::taylor::{NoTape, Record, Rule, TaylorModel, TmError, Univariate, noted};
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// An expression over states `x_i`, inputs `u_j` (constant over a control step) and
@@ -122,34 +122,77 @@ impl Expr {
     /// Models the expression for every leaf value modelled by `env` (indices must be in
     /// range: checked once by the caller via [`Expr::arity`]). Sound under rounding.
     pub(crate) fn eval_tm(&self, env: &Env<'_>, like: &TaylorModel) -> Result<TaylorModel, TmError> {
-        let leaf = |v: &[TaylorModel], i: usize| v.get(i).cloned().ok_or(TmError::BadVariable { index: i });
+        Ok(self.eval_noted(env, like, &mut NoTape)?.0)
+    }
+
+    /// [`Expr::eval_tm`] with its operations noted on `rec`: a state's remainder is the
+    /// replay's variable of that state, an input's or parameter's stays fixed.
+    pub(crate) fn eval_noted<R: Record>(
+        &self,
+        env: &Env<'_>,
+        like: &TaylorModel,
+        rec: &mut R,
+    ) -> Result<(TaylorModel, R::Id), TmError> {
+        let leaf = |v: &[TaylorModel], i: usize, rec: &mut R, state: bool| {
+            let m = v.get(i).cloned().ok_or(TmError::BadVariable { index: i })?;
+            let id = if state { rec.var(i) } else { rec.fixed(m.remainder()) };
+            Ok((m, id))
+        };
+        let constant = |c: Interval, rec: &mut R| {
+            let m = TaylorModel::constant(like.nvars(), like.order(), c)?;
+            let id = rec.fixed(m.remainder());
+            Ok((m, id))
+        };
+        let scaled = |e: &Expr, c: Interval, rec: &mut R| -> Result<(TaylorModel, R::Id), TmError> {
+            let (m, id) = e.eval_noted(env, like, rec)?;
+            Ok(noted(rec, m.mul_interval_ruled(c), id, id))
+        };
+        let reciprocal = |c: Interval| Interval::ONE.checked_div(c).map_err(|_| TmError::DivByZero);
         match self {
-            Expr::Const(c) => TaylorModel::constant(like.nvars(), like.order(), Interval::point(*c)),
-            Expr::Range(c) => TaylorModel::constant(like.nvars(), like.order(), *c),
-            Expr::State(i) => leaf(env.states, *i),
-            Expr::Input(j) => leaf(env.inputs, *j),
-            Expr::Param(k) => leaf(env.params, *k),
-            Expr::Neg(a) => Ok(a.eval_tm(env, like)?.neg()),
-            Expr::Add(a, b) => a.eval_tm(env, like)?.add(&b.eval_tm(env, like)?),
-            Expr::Sub(a, b) => a.eval_tm(env, like)?.sub(&b.eval_tm(env, like)?),
+            Expr::Const(c) => constant(Interval::point(*c), rec),
+            Expr::Range(c) => constant(*c, rec),
+            Expr::State(i) => leaf(env.states, *i, rec, true),
+            Expr::Input(j) => leaf(env.inputs, *j, rec, false),
+            Expr::Param(k) => leaf(env.params, *k, rec, false),
+            Expr::Neg(a) => {
+                let (m, id) = a.eval_noted(env, like, rec)?;
+                Ok((m.neg(), rec.op(Rule::Neg, id, id)))
+            }
+            Expr::Add(a, b) | Expr::Sub(a, b) => {
+                let (x, ix) = a.eval_noted(env, like, rec)?;
+                let (mut y, mut iy) = b.eval_noted(env, like, rec)?;
+                if matches!(self, Expr::Sub(..)) {
+                    (y, iy) = (y.neg(), rec.op(Rule::Neg, iy, iy));
+                }
+                Ok(noted(rec, x.add_ruled(&y)?, ix, iy))
+            }
             Expr::Mul(a, b) => match (a.as_ref(), b.as_ref()) {
-                (Expr::Const(c), e) | (e, Expr::Const(c)) => Ok(e.eval_tm(env, like)?.mul_scalar(*c)),
-                (Expr::Range(c), e) | (e, Expr::Range(c)) => Ok(e.eval_tm(env, like)?.mul_interval(*c)),
-                _ => a.eval_tm(env, like)?.mul(&b.eval_tm(env, like)?),
+                (Expr::Const(c), e) | (e, Expr::Const(c)) => scaled(e, Interval::point(*c), rec),
+                (Expr::Range(c), e) | (e, Expr::Range(c)) => scaled(e, *c, rec),
+                _ => {
+                    let (x, ix) = a.eval_noted(env, like, rec)?;
+                    let (y, iy) = b.eval_noted(env, like, rec)?;
+                    Ok(noted(rec, x.mul_ruled(&y, R::REPLAYED)?, ix, iy))
+                }
             },
             Expr::Div(a, b) => match b.as_ref() {
-                Expr::Const(c) => {
-                    let r = Interval::ONE.checked_div(Interval::point(*c)).map_err(|_| TmError::DivByZero)?;
-                    Ok(a.eval_tm(env, like)?.mul_interval(r))
+                Expr::Const(c) => scaled(a, reciprocal(Interval::point(*c))?, rec),
+                Expr::Range(c) => scaled(a, reciprocal(*c)?, rec),
+                _ => {
+                    let (x, ix) = a.eval_noted(env, like, rec)?;
+                    let (y, iy) = b.eval_noted(env, like, rec)?;
+                    let (r, ir) = y.compose_noted(Univariate::Recip, iy, rec)?;
+                    Ok(noted(rec, x.mul_ruled(&r, R::REPLAYED)?, ix, ir))
                 }
-                Expr::Range(c) => {
-                    let r = Interval::ONE.checked_div(*c).map_err(|_| TmError::DivByZero)?;
-                    Ok(a.eval_tm(env, like)?.mul_interval(r))
-                }
-                _ => a.eval_tm(env, like)?.div(&b.eval_tm(env, like)?),
             },
-            Expr::Pow(a, n) => a.eval_tm(env, like)?.powi_nonneg(*n),
-            Expr::Apply(f, a) => a.eval_tm(env, like)?.compose(*f),
+            Expr::Pow(a, n) => {
+                let (m, id) = a.eval_noted(env, like, rec)?;
+                m.powi_noted(*n, id, rec)
+            }
+            Expr::Apply(f, a) => {
+                let (m, id) = a.eval_noted(env, like, rec)?;
+                m.compose_noted(*f, id, rec)
+            }
         }
     }
 }

@@ -12,7 +12,7 @@
 use super::expr::{Env, Expr};
 use super::settings::FlowSettings;
 use crate::numeric::interval::Interval;
-use crate::numeric::taylor::{TaylorModel, TmError};
+use crate::numeric::taylor::{NoTape, Record, Tape, TaylorModel, TmError, noted};
 
 /// The fixed data of one sub-step.
 pub(crate) struct StepProblem<'a> {
@@ -34,25 +34,66 @@ pub(crate) enum StepOutcome {
     Failed,
 }
 
+/// The Picard image's distance to the polynomial, `P(p + J) - p`, as a function of the
+/// states' remainders `J`: its polynomial part's bound per state and a tape whose replay
+/// gives its remainder (`taylor::tape`). The polynomial part does not depend on `J`.
+struct Image {
+    bounds: Vec<Interval>,
+    tape: Tape,
+    outputs: Vec<usize>,
+    scratch: Vec<Interval>,
+}
+
+impl Image {
+    /// `bound(P(p + J) - p)` per state: the very intervals a full evaluation gives.
+    fn at(&mut self, j: &[Interval]) -> Result<Vec<Interval>, TmError> {
+        self.tape.replay(j, &mut self.scratch)?;
+        Ok(self.bounds.iter().zip(&self.outputs).map(|(b, &o)| *b + self.scratch[o]).collect())
+    }
+}
+
 impl StepProblem<'_> {
-    /// The Picard operator applied to `y`. Sound under rounding.
-    fn picard(&self, y: &[TaylorModel], delta: f64) -> Result<Vec<TaylorModel>, TmError> {
+    /// The Picard operator applied to `y`, its operations noted on `rec` (a state's
+    /// remainder as the replay's variable of that state). Sound under rounding.
+    fn picard<R: Record>(
+        &self,
+        y: &[TaylorModel],
+        delta: f64,
+        rec: &mut R,
+    ) -> Result<Vec<(TaylorModel, R::Id)>, TmError> {
         let env = Env { states: y, inputs: self.inputs, params: self.params };
         let half = Interval::point(delta * 0.5); // exact: power-of-two scaling of a normal number
         let mut out = Vec::with_capacity(y.len());
         for (f, x0) in self.rhs.iter().zip(self.x0) {
-            let g = f.eval_tm(&env, x0)?.sweep(self.settings.cutoff);
-            let integral = g.integrate(self.time_var)?.mul_interval(half);
-            out.push(x0.add(&integral)?);
+            let (g, ig) = f.eval_noted(&env, x0, rec)?;
+            let (g, ig) = noted(rec, g.sweep_ruled(self.settings.cutoff), ig, ig);
+            let (g, ig) = noted(rec, g.integrate_ruled(self.time_var)?, ig, ig);
+            let integral = noted(rec, g.mul_interval_ruled(half), ig, ig);
+            let start = rec.fixed(x0.remainder());
+            out.push(noted(rec, x0.add_ruled(&integral.0)?, start, integral.1));
         }
         Ok(out)
     }
 
-    /// `bound(P(y) - p)` per state.
-    fn remainder_image(&self, p: &[TaylorModel], j: &[Interval], delta: f64) -> Result<Vec<Interval>, TmError> {
-        let y: Vec<TaylorModel> = p.iter().zip(j).map(|(pi, ji)| pi.with_remainder(*ji)).collect();
-        let py = self.picard(&y, delta)?;
-        py.iter().zip(p).map(|(a, b)| Ok(a.sub(b)?.bound())).collect()
+    /// The plain Picard image of `y`.
+    fn picard_plain(&self, y: &[TaylorModel], delta: f64) -> Result<Vec<TaylorModel>, TmError> {
+        Ok(self.picard(y, delta, &mut NoTape)?.into_iter().map(|(m, ())| m).collect())
+    }
+
+    /// `P(p + J) - p` recorded once, for replays at any `J`.
+    fn image(&self, p: &[TaylorModel], delta: f64) -> Result<Image, TmError> {
+        let mut tape = Tape::default();
+        let py = self.picard(p, delta, &mut tape)?;
+        let mut bounds = Vec::with_capacity(p.len());
+        let mut outputs = Vec::with_capacity(p.len());
+        for ((a, ia), b) in py.into_iter().zip(p) {
+            let nb = b.neg();
+            let ib = tape.fixed(nb.remainder());
+            let (d, id) = noted(&mut tape, a.add_ruled(&nb)?, ia, ib);
+            bounds.push(d.poly_bound());
+            outputs.push(id);
+        }
+        Ok(Image { bounds, tape, outputs, scratch: Vec::new() })
     }
 
     /// Attempts one sub-step of length `delta`.
@@ -61,16 +102,22 @@ impl StepProblem<'_> {
         // 1. polynomial part by plain Picard iteration (remainders ignored)
         let mut p: Vec<TaylorModel> = self.x0.iter().map(|x| x.with_remainder(Interval::ZERO)).collect();
         for _ in 0..=s.order {
-            p = self.picard(&p, delta)?.iter().map(|x| x.sweep(s.cutoff).with_remainder(Interval::ZERO)).collect();
+            p = self
+                .picard_plain(&p, delta)?
+                .iter()
+                .map(|x| x.sweep(s.cutoff).with_remainder(Interval::ZERO))
+                .collect();
         }
-        // 2. remainder guess and inflation until P(p + J) - p ⊆ J
+        // 2. remainder guess and inflation until P(p + J) - p ⊆ J; every image of a guess
+        // is a replay of one recorded evaluation (the polynomial parts do not change)
+        let mut image = self.image(&p, delta)?;
         let zero = vec![Interval::ZERO; p.len()];
-        let est = self.remainder_image(&p, &zero, delta)?;
+        let est = image.at(&zero)?;
         let seed = Interval::from_bounds(-s.initial_remainder, s.initial_remainder);
         let mut j: Vec<Interval> = est.iter().map(|e| inflate(e.hull(seed))).collect();
         let mut verified = false;
         for _ in 0..s.max_inflations {
-            let img = self.remainder_image(&p, &j, delta)?;
+            let img = image.at(&j)?;
             if img.iter().zip(&j).all(|(a, b)| b.encloses(*a)) {
                 j = img;
                 verified = true;
@@ -86,7 +133,7 @@ impl StepProblem<'_> {
         }
         // 3. refinement: each image of a valid remainder is valid
         for _ in 0..s.refinements {
-            let img = self.remainder_image(&p, &j, delta)?;
+            let img = image.at(&j)?;
             j = j.iter().zip(&img).map(|(a, b)| a.intersect(*b).unwrap_or(*a)).collect();
         }
         if j.iter().any(|x| too_wide(*x, s)) {
@@ -119,6 +166,49 @@ mod tests {
         let settings = FlowSettings { order, ..FlowSettings::default() };
         let p = StepProblem { rhs: &rhs, x0: &x0, inputs: &[], params: &[], time_var: 1, settings: &settings };
         p.step(delta).unwrap()
+    }
+
+    /// The replayed image is the full evaluation's, bit for bit, for remainder guesses
+    /// of every size, over every operation of the right-hand side (sums, differences,
+    /// products, powers, interval constants, division, compositions) and inputs and
+    /// parameters with remainders of their own.
+    #[test]
+    fn replayed_images_are_the_full_evaluations() {
+        let order = 4;
+        let iv = |lo: f64, hi: f64| Interval::new(lo, hi).unwrap();
+        let x0 = TaylorModel::from_box(&[iv(0.5, 0.7), iv(-0.2, 0.1), iv(1.0, 1.1)], order).unwrap();
+        let x0: Vec<TaylorModel> = x0.iter().map(|m| m.extend_vars(4).unwrap().widen_remainder(1e-9)).collect();
+        let u = TaylorModel::variable(4, order, 0).unwrap().mul_scalar(0.1).widen_remainder(1e-3);
+        let prm = TaylorModel::constant(4, order, iv(0.9, 1.1)).unwrap();
+        let (x, y, z) = (Expr::state(0), Expr::state(1), Expr::state(2));
+        let rhs = vec![
+            y.clone() * Expr::Range(iv(0.99, 1.01)) - x.clone().sin() + Expr::input(0),
+            (x.clone() * z.clone()).tanh() - y.clone().pow(3) / Expr::constant(3.0) + -Expr::param(0),
+            x.clone() / z.clone() + (y.clone() * Expr::constant(0.5) + Expr::constant(0.2)).exp() * Expr::param(0),
+        ];
+        let settings = FlowSettings { order, ..FlowSettings::default() };
+        let inputs = [u];
+        let params = [prm];
+        let problem =
+            StepProblem { rhs: &rhs, x0: &x0, inputs: &inputs, params: &params, time_var: 3, settings: &settings };
+        let delta = 0.05;
+        let mut p: Vec<TaylorModel> = x0.iter().map(|m| m.with_remainder(Interval::ZERO)).collect();
+        for _ in 0..=order {
+            p = problem.picard_plain(&p, delta).unwrap().iter().map(|m| m.with_remainder(Interval::ZERO)).collect();
+        }
+        let mut image = problem.image(&p, delta).unwrap();
+        let mut checked = 0;
+        for scale in [0.0, 1e-12, 1e-6, 1e-3, 0.1, 0.5, 2.0] {
+            let j = vec![iv(-scale, scale * 0.5), iv(-scale * 0.25, scale), iv(-scale, scale)];
+            let y: Vec<TaylorModel> = p.iter().zip(&j).map(|(m, r)| m.with_remainder(*r)).collect();
+            let full: Result<Vec<Interval>, TmError> = problem
+                .picard_plain(&y, delta)
+                .and_then(|py| py.iter().zip(&p).map(|(a, b)| Ok(a.sub(b)?.bound())).collect());
+            let replayed = image.at(&j);
+            assert_eq!(replayed, full, "remainder guess of size {scale}");
+            checked += usize::from(full.is_ok());
+        }
+        assert!(checked >= 5, "{checked}");
     }
 
     #[test]

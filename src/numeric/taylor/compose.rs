@@ -1,5 +1,6 @@
 //! Composition `f(g)` of a univariate function with a Taylor model.
 
+use super::tape::{NoTape, Record, Rule, lagrange_tail, noted};
 use super::univariate::Univariate;
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
@@ -11,29 +12,44 @@ impl TaylorModel {
     /// term), `f(c + h) = sum_{k <= K} f^(k)(c)/k! h^k + f^(K+1)(xi)/(K+1)! h^(K+1)` with
     /// `xi` between `c` and `c + h`, hence in the range `B = c + B(h)`. The first sum is
     /// evaluated in Taylor-model arithmetic with interval coefficients, the Lagrange term
-    /// is bounded by interval arithmetic over `B`. `K` is the model's order. Sound under
-    /// rounding. [`TmError::Domain`] / [`TmError::DivByZero`] when `B` leaves the domain of
-    /// `f`.
+    /// is bounded by interval arithmetic over `B` and joins the remainder (so the
+    /// polynomial does not depend on `g`'s remainder, see `tape`). `K` is the model's
+    /// order. Sound under rounding. [`TmError::Domain`] / [`TmError::DivByZero`] when `B`
+    /// leaves the domain of `f`.
     pub fn compose(&self, f: Univariate) -> Result<TaylorModel, TmError> {
-        let k_max = self.order as usize;
+        Ok(self.compose_noted(f, (), &mut NoTape)?.0)
+    }
+
+    /// [`TaylorModel::compose`] of `self` (noted as `id`), its operations noted on `rec`.
+    pub(crate) fn compose_noted<R: Record>(
+        &self,
+        f: Univariate,
+        id: R::Id,
+        rec: &mut R,
+    ) -> Result<(TaylorModel, R::Id), TmError> {
+        let order = self.order;
         let c = self.poly.constant();
-        let h = self.add_interval(-Interval::point(c));
-        let hb = h.bound();
-        let range = Interval::point(c) + hb;
-        let lagrange = f.coefficients(range, k_max + 1).map_err(|e| match f {
-            Univariate::Recip => TmError::DivByZero,
-            _ => TmError::Domain(e),
-        })?;
-        let at_c = f.coefficients(Interval::point(c), k_max)?;
+        let h = noted(rec, self.add_interval_ruled(-Interval::point(c)), id, id);
+        let bh = h.0.poly_bound();
+        // the Lagrange term first: it fails where `f` is undefined on the range
+        let tail = lagrange_tail(f, c, bh + h.0.rem, order)?;
+        let at_c = f.coefficients(Interval::point(c), order as usize)?;
         let nvars = self.poly.nvars;
-        let mut result = TaylorModel::constant(nvars, self.order, at_c[0])?;
-        let mut hk = TaylorModel::constant(nvars, self.order, Interval::ONE)?;
+        let first = TaylorModel::constant(nvars, order, at_c[0])?;
+        let one = TaylorModel::constant(nvars, order, Interval::ONE)?;
+        let (i_first, i_one) = (rec.fixed(first.rem), rec.fixed(one.rem));
+        let mut result = (first, i_first);
+        let mut hk = (one, i_one);
         for a_k in at_c.iter().skip(1) {
-            hk = hk.mul(&h)?;
-            result = result.add(&hk.mul_interval(*a_k))?;
+            hk = noted(rec, hk.0.mul_ruled(&h.0, R::REPLAYED)?, hk.1, h.1);
+            let term = noted(rec, hk.0.mul_interval_ruled(*a_k), hk.1, hk.1);
+            result = noted(rec, result.0.add_ruled(&term.0)?, result.1, term.1);
         }
-        let tail = lagrange[k_max + 1] * hb.powi_nonneg(self.order + 1);
-        Ok(result.add_interval(tail))
+        let rule = Rule::Lagrange { f, c, bh, order };
+        let (mut model, i_result) = result;
+        // `rule.apply(model.rem, h.rem)`, with the tail computed once
+        model.rem = model.rem + tail;
+        Ok((model, rec.op(rule, i_result, h.1)))
     }
 
     /// Models `1 / g`; [`TmError::DivByZero`] when the range of `g` contains zero.

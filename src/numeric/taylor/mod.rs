@@ -24,6 +24,7 @@ mod polynomial;
 mod rebox;
 mod shrink;
 mod substitute;
+mod tape;
 mod univariate;
 
 pub use absorb::{Absorbed, absorb};
@@ -33,6 +34,7 @@ pub use monomial::MAX_VARS;
 pub use polynomial::Polynomial;
 pub use rebox::{Rebox, rebox, rebox_noise};
 pub use shrink::shrink_wrap;
+pub(crate) use tape::{NoTape, Record, Rule, Tape, noted};
 pub use univariate::Univariate;
 
 use crate::numeric::interval::{DivByZero, DomainError};

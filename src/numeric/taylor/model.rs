@@ -3,6 +3,7 @@
 use super::TmError;
 use super::monomial::{self, MAX_ORDER, MAX_VARS};
 use super::polynomial::{ErrorBound, Polynomial, split};
+use super::tape::Rule;
 use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_up, sub_up};
 
@@ -193,6 +194,11 @@ impl TaylorModel {
     /// Moves every term with `|coefficient| <= cutoff` (other than the constant) into the
     /// remainder (Flow*'s cutoff; keeps polynomials small). Sound under rounding.
     pub fn sweep(&self, cutoff: f64) -> TaylorModel {
+        self.sweep_ruled(cutoff).0
+    }
+
+    /// [`TaylorModel::sweep`] and its remainder's rule.
+    pub(crate) fn sweep_ruled(&self, cutoff: f64) -> (TaylorModel, Rule) {
         let mut swept = Interval::ZERO;
         let mut terms = Vec::with_capacity(self.poly.terms.len());
         for &(m, c) in &self.poly.terms {
@@ -202,6 +208,9 @@ impl TaylorModel {
                 terms.push((m, c));
             }
         }
-        TaylorModel { poly: Polynomial { nvars: self.poly.nvars, terms }, rem: self.rem + swept, order: self.order }
+        let rule = Rule::Shift(swept);
+        // (only a Lagrange rule can fail)
+        let rem = rule.apply(self.rem, Interval::ZERO).unwrap_or(Interval::ENTIRE);
+        (TaylorModel { poly: Polynomial { nvars: self.poly.nvars, terms }, rem, order: self.order }, rule)
     }
 }

@@ -2,6 +2,7 @@
 
 use super::monomial::{self, Mono};
 use super::polynomial::{Accumulated, ErrorBound, Polynomial, split};
+use super::tape::{NoTape, Record, Rule, noted};
 use super::{TaylorModel, TmError};
 use crate::numeric::interval::Interval;
 use crate::numeric::rounding::{add_up, mul_up};
@@ -39,6 +40,13 @@ impl TaylorModel {
     /// the order and all rounding errors go into the remainder
     /// `B(p) J + B(q) I + I J + high + err`. Sound under rounding.
     pub fn mul(&self, other: &TaylorModel) -> Result<TaylorModel, TmError> {
+        Ok(self.mul_ruled(other, false)?.0)
+    }
+
+    /// [`TaylorModel::mul`] and its remainder's rule. With `every_bound` the rule holds
+    /// for any operand remainders; otherwise a polynomial's bound is left out (as zero)
+    /// where the other operand's remainder is zero, as this product does not need it.
+    pub(crate) fn mul_ruled(&self, other: &TaylorModel, every_bound: bool) -> Result<(TaylorModel, Rule), TmError> {
         if self.poly.nvars != other.poly.nvars {
             return Err(TmError::VarCountMismatch { left: self.poly.nvars, right: other.poly.nvars });
         }
@@ -105,23 +113,31 @@ impl TaylorModel {
         let poly = Polynomial::from_sorted_unique(self.poly.nvars, terms, &mut err);
         let high = Interval::from_bounds(-high_mag, high_mag);
         // `B(q) I` vanishes for `I = 0` (and `0 * inf` counts as 0): skip the bound then
-        let bp = if other.rem == Interval::ZERO { Interval::ZERO } else { self.poly_bound() };
-        let bq = if self.rem == Interval::ZERO { Interval::ZERO } else { other.poly_bound() };
-        let rem = bp * other.rem + bq * self.rem + self.rem * other.rem + high + err.interval();
-        Ok(TaylorModel { poly, rem, order })
+        let bp = if other.rem == Interval::ZERO && !every_bound { Interval::ZERO } else { self.poly_bound() };
+        let bq = if self.rem == Interval::ZERO && !every_bound { Interval::ZERO } else { other.poly_bound() };
+        let rule = Rule::Product { bp, bq, fixed: high + err.interval() };
+        let rem = rule.apply(self.rem, other.rem)?;
+        Ok((TaylorModel { poly, rem, order }, rule))
     }
 
     /// Models `f * c` for every `c in c`: `p * mid(c)` plus `B(p) (c - mid) + I c`.
     /// Sound under rounding.
     pub fn mul_interval(&self, c: Interval) -> TaylorModel {
+        self.mul_interval_ruled(c).0
+    }
+
+    /// [`TaylorModel::mul_interval`] and its remainder's rule.
+    pub(crate) fn mul_interval_ruled(&self, c: Interval) -> (TaylorModel, Rule) {
         let (m, _) = split(c);
         let mut err = ErrorBound::default();
         let poly = self.poly.scale(m, &mut err);
         let dev = c - Interval::point(m);
         // `B(p) (c - mid)` vanishes for a point `c` (and `0 * inf` counts as 0)
         let bp = if dev == Interval::ZERO { Interval::ZERO } else { self.poly_bound() };
-        let rem = bp * dev + self.rem * c + err.interval();
-        TaylorModel { poly, rem, order: self.order }
+        let rule = Rule::Scale { c, fixed: bp * dev + err.interval() };
+        // (only a Lagrange rule can fail)
+        let rem = rule.apply(self.rem, Interval::ZERO).unwrap_or(Interval::ENTIRE);
+        (TaylorModel { poly, rem, order: self.order }, rule)
     }
 
     /// Models `f * c` for the real number `c`. Sound under rounding.
@@ -131,16 +147,29 @@ impl TaylorModel {
 
     /// Models `f^n`, `n >= 0`, by repeated squaring. Sound under rounding.
     pub fn powi_nonneg(&self, n: u32) -> Result<TaylorModel, TmError> {
-        let mut result = TaylorModel::constant(self.poly.nvars, self.order, Interval::ONE)?;
-        let mut base = self.clone();
+        Ok(self.powi_noted(n, (), &mut NoTape)?.0)
+    }
+
+    /// [`TaylorModel::powi_nonneg`] of `self` (noted as `id`), its operations noted on
+    /// `rec`.
+    pub(crate) fn powi_noted<R: Record>(
+        &self,
+        n: u32,
+        id: R::Id,
+        rec: &mut R,
+    ) -> Result<(TaylorModel, R::Id), TmError> {
+        let one = TaylorModel::constant(self.poly.nvars, self.order, Interval::ONE)?;
+        let start = rec.fixed(one.rem);
+        let mut result = (one, start);
+        let mut base = (self.clone(), id);
         let mut e = n;
         while e > 0 {
             if e & 1 == 1 {
-                result = result.mul(&base)?;
+                result = noted(rec, result.0.mul_ruled(&base.0, R::REPLAYED)?, result.1, base.1);
             }
             e >>= 1;
             if e > 0 {
-                base = base.mul(&base)?;
+                base = noted(rec, base.0.mul_ruled(&base.0, R::REPLAYED)?, base.1, base.1);
             }
         }
         Ok(result)
