@@ -92,9 +92,13 @@ fn the_report_reads_back() {
 /// A step's box tightens only the segments that could hold its ends, and is the same box
 /// as tightening every segment: on a flowpipe of a nonlinear plant (the Van der Pol
 /// oscillator) over many segments, whose term-wise boxes are wider than the tightened.
+fn boxes(segs: &[hnnc::numeric::Segment]) -> Vec<hnnc::engine::sets::SegmentBox<'_>> {
+    segs.iter().map(hnnc::engine::sets::SegmentBox::new).collect()
+}
+
 #[test]
 fn the_lazy_step_box_is_the_box_of_every_tightened_segment() {
-    use hnnc::engine::sets::{segments_hull, tight_hull};
+    use hnnc::engine::sets::segments_hull;
     use hnnc::numeric::{Expr, FlowSettings, Interval, Segment, TaylorModel, flowpipe};
     let iv = |lo: f64, hi: f64| Interval::new(lo, hi).unwrap();
     let (x, y) = (Expr::state(0), Expr::state(1));
@@ -103,9 +107,13 @@ fn the_lazy_step_box_is_the_box_of_every_tightened_segment() {
     let settings = FlowSettings { order: 4, max_step: 0.05, hull_ldb_iterations: 0, ..FlowSettings::default() };
     let fp = flowpipe(&rhs, &init, &[], &[], 1.5, &settings).unwrap();
     assert!(fp.segments.len() >= 20, "{}", fp.segments.len());
-    let every: Vec<Vec<Interval>> = fp.segments.iter().map(tight_hull).collect();
+    let every: Vec<Vec<Interval>> = boxes(&fp.segments).iter().map(|b| b.tight().to_vec()).collect();
     let eager: Vec<Interval> = (0..2).map(|i| every.iter().skip(1).fold(every[0][i], |h, b| h.hull(b[i]))).collect();
-    assert_eq!(segments_hull(&fp.segments), Some(eager));
+    assert_eq!(segments_hull(&boxes(&fp.segments)), Some(eager.clone()));
+    // boxes tightened already are reused, with the same result
+    let some = boxes(&fp.segments);
+    some.iter().step_by(3).for_each(|b| assert!(!b.tight().is_empty()));
+    assert_eq!(segments_hull(&some), Some(eager));
     let tighter = fp.segments.iter().zip(&every).any(|(s, t)| s.hull.iter().zip(t).any(|(a, b)| a != b));
     assert!(tighter, "no segment's box tightens: the test cannot tell the lazy box from the cheap one");
     assert_eq!(segments_hull(&[]), None);
@@ -118,8 +126,9 @@ fn the_lazy_step_box_is_the_box_of_every_tightened_segment() {
     };
     let a = segment(&[(vec![1, 0], 2.0), (vec![1, 1], 0.5), (vec![0, 1], 0.5)]);
     let b = segment(&[(vec![0, 0], -2.5), (vec![1, 0], 0.1)]);
-    assert!(a.hull[0].lo() < b.hull[0].lo() && tight_hull(&a)[0].lo() > b.hull[0].lo(), "{:?}", tight_hull(&a));
     let pair = [a, b];
-    let eager = tight_hull(&pair[0])[0].hull(tight_hull(&pair[1])[0]);
-    assert_eq!(segments_hull(&pair), Some(vec![eager]));
+    let lone = boxes(&pair);
+    assert!(pair[0].hull[0].lo() < pair[1].hull[0].lo() && lone[0].tight()[0].lo() > pair[1].hull[0].lo());
+    let eager = lone[0].tight()[0].hull(lone[1].tight()[0]);
+    assert_eq!(segments_hull(&boxes(&pair)), Some(vec![eager]));
 }

@@ -6,8 +6,8 @@
 
 use super::lower::{Eval, saturate};
 use super::sets::{
-    LDB_ITERATIONS, active_part, box_may_meet, constraint_models, contributions, may_meet, piece_time,
-    segment_may_meet, segments_hull, surely_inside, tau_piece, tight_hull, time_piece,
+    LDB_ITERATIONS, SegmentBox, active_part, constraint_models, contributions, may_meet, piece_time, segments_hull,
+    surely_inside, tau_piece, time_piece,
 };
 use super::{Ctx, Why};
 use crate::check::model::{Assignment, BehaviorSource, Control, Reset, Selection, Trigger, switch_pick};
@@ -328,10 +328,12 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
         hull = Some(hull.map_or(b.clone(), |h| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect()));
     }
     let start = ctx.step_time(from.k);
-    for seg in &fp.segments {
+    let boxes: Vec<SegmentBox<'_>> = fp.segments.iter().map(SegmentBox::new).collect();
+    for b in &boxes {
+        let seg = b.seg;
         // Each set over the times it counts (a `during` window cuts the segment's time).
         for target in &ctx.targets {
-            if !segment_may_meet(&target.set, seg) {
+            if !b.may_meet(&target.set) {
                 continue;
             }
             if let Some((part, tau)) = active_part(&target.set, seg, start)
@@ -348,9 +350,9 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
                 return Err((Why::ReachNotProven { set: ob.name.clone(), time }, part.into_owned()));
             }
         }
-        segment_window_evidence(ctx, seg, &mut track);
+        segment_window_evidence(ctx, b, &mut track);
     }
-    if let Some(b) = segments_hull(&fp.segments) {
+    if let Some(b) = segments_hull(&boxes) {
         hull = Some(match hull {
             None => b,
             Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
@@ -462,18 +464,15 @@ fn window_evidence(ctx: &Ctx<'_>, x: &[TaylorModel], track: &mut Track) {
 /// Records, for every window, the ranges of its state over the time pieces of `seg` that
 /// may meet its avoided set (pieces bisected where they may, see [`WINDOW_DEPTH`]), each
 /// narrowed to where the piece may meet it ([`within_avoided`]).
-fn segment_window_evidence(ctx: &Ctx<'_>, seg: &crate::numeric::Segment, track: &mut Track) {
+fn segment_window_evidence(ctx: &Ctx<'_>, b: &SegmentBox<'_>, track: &mut Track) {
+    let seg = b.seg;
     for (w, win) in ctx.plan.setup.windows.iter().enumerate() {
-        if !box_may_meet(&win.avoid, &seg.hull) {
-            continue;
-        }
-        let tight = tight_hull(seg);
-        if !box_may_meet(&win.avoid, &tight) {
+        if !b.may_meet(&win.avoid) {
             continue;
         }
         let range = win.range.outer();
         let tol = (range.hi - range.lo).abs() * WINDOW_RESOLUTION;
-        let hull = tight[win.state];
+        let hull = b.tight()[win.state];
         let mut found: Vec<(Interval, Vec<TaylorModel>)> = Vec::new();
         let mut stack = vec![(Interval::UNIT, 0u32)];
         while let Some((piece, depth)) = stack.pop() {

@@ -487,7 +487,7 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         min_step: period.hi() / 1024.0,
         max_segments: MAX_SEGMENTS,
         // Segments' boxes are tightened where a set or the step's box needs them
-        // (`sets::segments_hull`, `sets::segment_may_meet`).
+        // (`sets::segments_hull`, `sets::SegmentBox`).
         hull_ldb_iterations: 0,
         deadline,
         ..FlowSettings::default()

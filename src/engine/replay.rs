@@ -8,7 +8,7 @@
 
 use super::cell::{control_inputs, jump, step_modes};
 use super::lower::Eval;
-use super::sets::{may_meet, piece_time, segment_may_meet, surely_inside, surely_outside, tau_piece};
+use super::sets::{SegmentBox, may_meet, piece_time, surely_inside, surely_outside, tau_piece};
 use super::{Ctx, Why};
 use crate::numeric::taylor::shrink_wrap;
 use crate::numeric::{Chunking, FlowSettings, Input, Interval, Segment, TaylorModel, flowpipe_wrapped};
@@ -148,9 +148,10 @@ fn flow<'p>(
     let fp = flowpipe_wrapped(&ctx.flow, x0, inputs, &ctx.params, h, &settings, &chunking)
         .map_err(|e| Why::Flow(super::flow_words(&e)).to_string())?;
     for seg in &fp.segments {
+        let b = SegmentBox::new(seg);
         for u in &ctx.plan.setup.unsafe_sets {
             let search = Search { set: u, seg, t0: t, may: may_meet, proves: surely_inside };
-            if segment_may_meet(u, seg)
+            if b.may_meet(u)
                 && let Some((entry, state)) = search.first()
             {
                 return Ok((fp.end, Some((u, entry, state))));

@@ -6,6 +6,7 @@ use crate::check::model::LinearConstraint;
 use crate::numeric::{Interval, Segment, TaylorModel};
 use crate::plan::SetPlan;
 use std::borrow::Cow;
+use std::cell::OnceCell;
 
 /// Domain reductions of the linear dominated bounder in set checks.
 pub(super) const LDB_ITERATIONS: usize = 4;
@@ -111,40 +112,57 @@ fn tight_state(seg: &Segment, i: usize) -> Interval {
     seg.models.get(i).map_or(cheap, |m| m.bound_ldb(HULL_LDB_ITERATIONS).intersect(cheap).unwrap_or(cheap))
 }
 
-/// Whether the segment's box may meet `set`: its cheap hull first, then, only if that
-/// meets it, the tightened one.
-pub fn segment_may_meet(set: &SetPlan, seg: &Segment) -> bool {
-    box_may_meet(set, &seg.hull) && box_may_meet(set, &tight_hull(seg))
+/// A segment whose tightened box ([`tight_state`] of every state) is computed at most
+/// once, when first needed.
+pub struct SegmentBox<'a> {
+    /// The segment.
+    pub seg: &'a Segment,
+    tight: OnceCell<Vec<Interval>>,
 }
 
-/// The segment's box, every state tightened ([`tight_state`]).
-pub fn tight_hull(seg: &Segment) -> Vec<Interval> {
-    (0..seg.hull.len()).map(|i| tight_state(seg, i)).collect()
+impl<'a> SegmentBox<'a> {
+    /// `seg`, its box not yet tightened.
+    pub fn new(seg: &'a Segment) -> SegmentBox<'a> {
+        SegmentBox { seg, tight: OnceCell::new() }
+    }
+
+    /// The tightened box.
+    pub fn tight(&self) -> &[Interval] {
+        self.tight.get_or_init(|| (0..self.seg.hull.len()).map(|i| tight_state(self.seg, i)).collect())
+    }
+
+    /// Whether the segment's box may meet `set`: its cheap hull first, then, only if that
+    /// meets it, the tightened one.
+    pub fn may_meet(&self, set: &SetPlan) -> bool {
+        box_may_meet(set, &self.seg.hull) && box_may_meet(set, self.tight())
+    }
 }
 
 /// The hull of the segments' tightened boxes, tightening only the segments whose cheap
 /// bound could still hold an end of it: a tightened bound lies inside the cheap one, so
 /// once the segments are taken by their cheap ends, none past the best tightened end can
-/// move it. The same box as tightening every segment. `None` without segments.
-pub fn segments_hull(segs: &[Segment]) -> Option<Vec<Interval>> {
-    let d = segs.first()?.hull.len();
+/// move it. The same box as tightening every segment (boxes tightened already are
+/// reused). `None` without segments.
+pub fn segments_hull(segs: &[SegmentBox<'_>]) -> Option<Vec<Interval>> {
+    let d = segs.first()?.seg.hull.len();
+    let cheap = |j: usize, i: usize| segs[j].seg.hull[i];
     let mut order: Vec<usize> = (0..segs.len()).collect();
     let mut out = Vec::with_capacity(d);
     for i in 0..d {
-        let mut tight: Vec<Option<Interval>> = vec![None; segs.len()];
-        let mut at = |j: usize| *tight[j].get_or_insert_with(|| tight_state(&segs[j], i));
-        order.sort_by(|&a, &b| segs[a].hull[i].lo().total_cmp(&segs[b].hull[i].lo()));
+        let mut tight: Vec<Option<Interval>> = segs.iter().map(|b| b.tight.get().map(|t| t[i])).collect();
+        let mut at = |j: usize| *tight[j].get_or_insert_with(|| tight_state(segs[j].seg, i));
+        order.sort_by(|&a, &b| cheap(a, i).lo().total_cmp(&cheap(b, i).lo()));
         let mut lo = f64::INFINITY;
         for &j in &order {
-            if segs[j].hull[i].lo() >= lo {
+            if cheap(j, i).lo() >= lo {
                 break;
             }
             lo = lo.min(at(j).lo());
         }
-        order.sort_by(|&a, &b| segs[b].hull[i].hi().total_cmp(&segs[a].hull[i].hi()));
+        order.sort_by(|&a, &b| cheap(b, i).hi().total_cmp(&cheap(a, i).hi()));
         let mut hi = f64::NEG_INFINITY;
         for &j in &order {
-            if segs[j].hull[i].hi() <= hi {
+            if cheap(j, i).hi() <= hi {
                 break;
             }
             hi = hi.max(at(j).hi());
