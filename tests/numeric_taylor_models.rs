@@ -229,6 +229,9 @@ proptest! {
         let l = f.bound_ldb(6);
         prop_assert!(contains_big(l, &fe), "{l} at {z:?}");
         prop_assert!(f.bound().encloses(l));
+        // each end computed alone is the same number
+        prop_assert_eq!(f.bound_ldb_end(6, false), l.lo());
+        prop_assert_eq!(f.bound_ldb_end(6, true), l.hi());
         // the polynomial's bound must contain its values on a grid (incl. all corners)
         let pl = f.poly().bound_ldb(6);
         let g = |i: i32| -1.0 + 0.2 * f64::from(i);

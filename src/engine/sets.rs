@@ -112,6 +112,14 @@ fn tight_state(seg: &Segment, i: usize) -> Interval {
     seg.models.get(i).map_or(cheap, |m| m.bound_ldb(HULL_LDB_ITERATIONS).intersect(cheap).unwrap_or(cheap))
 }
 
+/// One end of [`tight_state`] (the lower, or with `upper` the upper), computed alone.
+fn tight_end(seg: &Segment, i: usize, upper: bool) -> f64 {
+    let cheap = seg.hull[i];
+    let Some(m) = seg.models.get(i) else { return if upper { cheap.hi() } else { cheap.lo() } };
+    let e = m.bound_ldb_end(HULL_LDB_ITERATIONS, upper);
+    if upper { e.min(cheap.hi()) } else { e.max(cheap.lo()) }
+}
+
 /// A segment whose tightened box ([`tight_state`] of every state) is computed at most
 /// once, when first needed.
 pub struct SegmentBox<'a> {
@@ -149,15 +157,25 @@ pub fn segments_hull(segs: &[SegmentBox<'_>]) -> Option<Vec<Interval>> {
     let mut order: Vec<usize> = (0..segs.len()).collect();
     let mut out = Vec::with_capacity(d);
     for i in 0..d {
-        let mut tight: Vec<Option<Interval>> = segs.iter().map(|b| b.tight.get().map(|t| t[i])).collect();
-        let mut at = |j: usize| *tight[j].get_or_insert_with(|| tight_state(segs[j].seg, i));
+        // each end alone: the segments that hold the lowest values are seldom those that
+        // hold the highest
+        let at = |j: usize, upper: bool| match segs[j].tight.get() {
+            Some(t) => {
+                if upper {
+                    t[i].hi()
+                } else {
+                    t[i].lo()
+                }
+            }
+            None => tight_end(segs[j].seg, i, upper),
+        };
         order.sort_by(|&a, &b| cheap(a, i).lo().total_cmp(&cheap(b, i).lo()));
         let mut lo = f64::INFINITY;
         for &j in &order {
             if cheap(j, i).lo() >= lo {
                 break;
             }
-            lo = lo.min(at(j).lo());
+            lo = lo.min(at(j, false));
         }
         order.sort_by(|&a, &b| cheap(b, i).hi().total_cmp(&cheap(a, i).hi()));
         let mut hi = f64::NEG_INFINITY;
@@ -165,7 +183,7 @@ pub fn segments_hull(segs: &[SegmentBox<'_>]) -> Option<Vec<Interval>> {
             if cheap(j, i).hi() <= hi {
                 break;
             }
-            hi = hi.max(at(j).hi());
+            hi = hi.max(at(j, true));
         }
         out.push(Interval::from_bounds(lo, hi));
     }

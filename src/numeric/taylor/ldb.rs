@@ -159,10 +159,19 @@ impl Polynomial {
             return self.bound(); // exact up to rounding for affine polynomials
         }
         let b = self.bound();
-        let lo = self.ldb_lower(iterations, b.lo());
-        let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
-        let hi = -neg.ldb_lower(iterations, neg.bound().lo());
+        let (lo, hi) = (self.ldb_end(iterations, false), self.ldb_end(iterations, true));
         Interval::from_bounds(lo, hi).intersect(b).unwrap_or(b)
+    }
+
+    /// One end of [`Polynomial::bound_ldb`]'s enclosure before the intersection with the
+    /// term-wise bound: the lower end, or with `upper` the upper end (as the lower end
+    /// of `-p`). Half the work where one end is needed.
+    pub(crate) fn ldb_end(&self, iterations: usize, upper: bool) -> f64 {
+        if !upper {
+            return self.ldb_lower(iterations, self.bound().lo());
+        }
+        let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
+        -neg.ldb_lower(iterations, neg.bound().lo())
     }
 }
 
@@ -171,5 +180,23 @@ impl TaylorModel {
     /// dominated bounder on the polynomial part. Sound under rounding.
     pub fn bound_ldb(&self, iterations: usize) -> Interval {
         self.poly.bound_ldb(iterations) + self.rem
+    }
+
+    /// The lower end of [`TaylorModel::bound_ldb`], or with `upper` its upper end,
+    /// computed alone (the same number: half the work where one end is needed). Sound
+    /// under rounding.
+    pub fn bound_ldb_end(&self, iterations: usize, upper: bool) -> f64 {
+        let p = &self.poly;
+        let b = p.bound();
+        // both enclosures hold the range, so they meet and their intersection's end is
+        // the nearer of the two ends
+        let end = if p.degree() <= 1 || iterations == 0 {
+            if upper { b.hi() } else { b.lo() }
+        } else {
+            let e = p.ldb_end(iterations, upper);
+            if upper { e.min(b.hi()) } else { e.max(b.lo()) }
+        };
+        let r = Interval::point(end) + self.rem;
+        if upper { r.hi() } else { r.lo() }
     }
 }
