@@ -71,13 +71,23 @@ impl Xorshift {
     }
 }
 
+/// How far outside `[-1, 1]` a preimage under the re-boxed frame `m` may lie: the f64
+/// evaluation and solving, plus the re-boxed remainders in units of the domain (relative
+/// to the columns).
+fn tolerance(m: &[Vec<f64>], boxed: &[TaylorModel]) -> f64 {
+    let d = m.len();
+    let slack: f64 = boxed.iter().map(|b| b.remainder().mag()).fold(0.0, f64::max);
+    let col_min =
+        (0..d).map(|k| (0..d).map(|i| m[i][k].abs()).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min).max(1e-300);
+    1e-9 + slack / col_min
+}
+
 /// The largest `|y_k|` over samples of `models` (corners first), or an error naming a
 /// sample whose preimage lies outside the domain.
 fn largest_preimage(models: &[TaylorModel], boxed: &[TaylorModel], rad: &[f64], seed: u64) -> Result<f64, String> {
     let d = models.len();
     let (c, m) = linear(boxed);
-    // The re-boxed remainders and the solve's rounding, in units of the domain.
-    let slack: f64 = boxed.iter().map(|b| b.remainder().mag()).fold(0.0, f64::max);
+    let tol = tolerance(&m, boxed);
     let mut rng = Xorshift(seed | 1);
     let mut largest = 0.0f64;
     for sample in 0..256 {
@@ -88,10 +98,6 @@ fn largest_preimage(models: &[TaylorModel], boxed: &[TaylorModel], rad: &[f64], 
         let x: Vec<f64> = models.iter().zip(&j).map(|(p, jk)| p.poly().eval_approx(&z) + jk).collect();
         let rhs: Vec<f64> = x.iter().zip(&c).map(|(a, b)| a - b).collect();
         let Some(y) = solve(&m, &rhs) else { return Err("singular re-boxed frame".into()) };
-        // A tolerance relative to the columns: f64 evaluation and solving, plus the remainders.
-        let col_min =
-            (0..d).map(|k| (0..d).map(|i| m[i][k].abs()).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min).max(1e-300);
-        let tol = 1e-9 + slack / col_min;
         if y.iter().any(|v| v.abs() > 1.0 + tol) {
             return Err(format!("preimage {y:?} outside the domain (z = {z:?}, j = {j:?})"));
         }
@@ -244,10 +250,7 @@ fn largest_noise_preimage(
     let d = models.len();
     let unit = |v: usize| (0..2 * d).map(|k| u32::from(k == v)).collect::<Vec<u32>>();
     let m: Vec<Vec<f64>> = boxed.iter().map(|b| (0..d).map(|k| b.poly().coefficient(&unit(d + k))).collect()).collect();
-    let slack: f64 = boxed.iter().map(|b| b.remainder().mag()).fold(0.0, f64::max);
-    let col_min =
-        (0..d).map(|k| (0..d).map(|i| m[i][k].abs()).fold(0.0, f64::max)).fold(f64::INFINITY, f64::min).max(1e-300);
-    let tol = 1e-9 + slack / col_min;
+    let tol = tolerance(&m, boxed);
     let mut rng = Xorshift(seed | 1);
     let mut largest = 0.0f64;
     for sample in 0..256 {

@@ -108,14 +108,13 @@ const HULL_LDB_ITERATIONS: usize = 3;
 /// flowpipe's own hull is the term-wise bound: most segments are far from every set, and
 /// tightening all of them was a quarter of a TORA cell's time.
 fn tight_state(seg: &Segment, i: usize) -> Interval {
-    let cheap = seg.hull[i];
-    seg.models.get(i).map_or(cheap, |m| m.bound_ldb(HULL_LDB_ITERATIONS).intersect(cheap).unwrap_or(cheap))
+    Interval::from_bounds(tight_end(seg, i, false), tight_end(seg, i, true))
 }
 
 /// One end of [`tight_state`] (the lower, or with `upper` the upper), computed alone.
 fn tight_end(seg: &Segment, i: usize, upper: bool) -> f64 {
     let cheap = seg.hull[i];
-    let Some(m) = seg.models.get(i) else { return if upper { cheap.hi() } else { cheap.lo() } };
+    let Some(m) = seg.models.get(i) else { return cheap.end(upper) };
     let e = m.bound_ldb_end(HULL_LDB_ITERATIONS, upper);
     if upper { e.min(cheap.hi()) } else { e.max(cheap.lo()) }
 }
@@ -160,13 +159,7 @@ pub fn segments_hull(segs: &[SegmentBox<'_>]) -> Option<Vec<Interval>> {
         // each end alone: the segments that hold the lowest values are seldom those that
         // hold the highest
         let at = |j: usize, upper: bool| match segs[j].tight.get() {
-            Some(t) => {
-                if upper {
-                    t[i].hi()
-                } else {
-                    t[i].lo()
-                }
-            }
+            Some(t) => t[i].end(upper),
             None => tight_end(segs[j].seg, i, upper),
         };
         order.sort_by(|&a, &b| cheap(a, i).lo().total_cmp(&cheap(b, i).lo()));

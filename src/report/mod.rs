@@ -87,7 +87,8 @@ pub struct RoundReport {
     pub splits: usize,
     /// Cells re-gridded earlier than the round length after failing late.
     pub shortened: usize,
-    /// Cell runs that succeeded only with symbolic remainders (0 in reports before them).
+    /// Cell runs that succeeded with symbolic remainders, the partition's last rung (0 in
+    /// reports before them).
     #[serde(default)]
     pub symbolic: usize,
     /// Control steps the round's cells were advanced before re-gridding.

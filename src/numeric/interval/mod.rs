@@ -115,6 +115,12 @@ impl Interval {
         self.hi
     }
 
+    /// The upper bound, or with `upper` false the lower one (for code that treats the
+    /// two ends alike).
+    pub fn end(self, upper: bool) -> f64 {
+        if upper { self.hi } else { self.lo }
+    }
+
     /// A point of the interval near its middle (finite whenever possible; `0` for ENTIRE).
     pub fn mid(self) -> f64 {
         if self.lo == f64::NEG_INFINITY && self.hi == f64::INFINITY {

@@ -159,16 +159,16 @@ impl Polynomial {
             return self.bound(); // exact up to rounding for affine polynomials
         }
         let b = self.bound();
-        let (lo, hi) = (self.ldb_end(iterations, false), self.ldb_end(iterations, true));
+        let (lo, hi) = (self.ldb_end(iterations, false, b), self.ldb_end(iterations, true, b));
         Interval::from_bounds(lo, hi).intersect(b).unwrap_or(b)
     }
 
     /// One end of [`Polynomial::bound_ldb`]'s enclosure before the intersection with the
-    /// term-wise bound: the lower end, or with `upper` the upper end (as the lower end
-    /// of `-p`). Half the work where one end is needed.
-    pub(crate) fn ldb_end(&self, iterations: usize, upper: bool) -> f64 {
+    /// term-wise bound `b` (`self.bound()`): the lower end, or with `upper` the upper end
+    /// (as the lower end of `-p`). Half the work where one end is needed.
+    fn ldb_end(&self, iterations: usize, upper: bool, b: Interval) -> f64 {
         if !upper {
-            return self.ldb_lower(iterations, self.bound().lo());
+            return self.ldb_lower(iterations, b.lo());
         }
         let neg = Polynomial { nvars: self.nvars, terms: self.terms.iter().map(|&(m, c)| (m, -c)).collect() };
         -neg.ldb_lower(iterations, neg.bound().lo())
@@ -191,12 +191,11 @@ impl TaylorModel {
         // both enclosures hold the range, so they meet and their intersection's end is
         // the nearer of the two ends
         let end = if p.degree() <= 1 || iterations == 0 {
-            if upper { b.hi() } else { b.lo() }
+            b.end(upper)
         } else {
-            let e = p.ldb_end(iterations, upper);
+            let e = p.ldb_end(iterations, upper, b);
             if upper { e.min(b.hi()) } else { e.max(b.lo()) }
         };
-        let r = Interval::point(end) + self.rem;
-        if upper { r.hi() } else { r.lo() }
+        (Interval::point(end) + self.rem).end(upper)
     }
 }
