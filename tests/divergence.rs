@@ -70,23 +70,6 @@ fn the_spread_holds_every_sample_until_one_stops() {
     assert_eq!(one.install(|| step_spread(&lp, 256, 0)), spread, "the same with one thread");
 }
 
-/// The boxes of the report's flowpipe whose time holds `t`.
-fn boxes_at(report: &Value, t: f64) -> Vec<Vec<[f64; 2]>> {
-    let entries = report["flowpipe"].as_array().expect("flowpipe");
-    entries
-        .iter()
-        .filter(|e| e["t"][0].as_f64().unwrap_or(f64::NAN) <= t && t <= e["t"][1].as_f64().unwrap_or(f64::NAN))
-        .map(|e| {
-            e["box"]
-                .as_array()
-                .expect("box")
-                .iter()
-                .map(|b| [b[0].as_f64().unwrap_or(f64::NAN), b[1].as_f64().unwrap_or(f64::NAN)])
-                .collect()
-        })
-        .collect()
-}
-
 /// Without the test the unicycle ran 2,046 cells in 120 s and stopped at step 36 (a round
 /// re-gridded from exploded ends); with it, a few dozen cells prove it.
 #[test]
@@ -112,17 +95,6 @@ fn the_unicycle_is_proved_with_cells_failing_where_they_diverge() {
     let s = hnnc(&["simulate", spec, "--samples", "400", "--out", &o]);
     assert_eq!(s.status.code(), Some(0), "{}", String::from_utf8_lossy(&s.stderr));
     let sim: Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("samples")).expect("JSON");
-    let mut checked = 0;
-    for traj in sim["blocks"][0]["trajectories"].as_array().expect("trajectories") {
-        let times = traj["times"].as_array().expect("times");
-        let states = traj["states"].as_array().expect("states");
-        for (t, x) in times.iter().zip(states) {
-            let t = t.as_f64().expect("time");
-            let x: Vec<f64> = x.as_array().expect("state").iter().map(|v| v.as_f64().expect("value")).collect();
-            let held = boxes_at(block, t).iter().any(|b| b.iter().zip(&x).all(|(iv, v)| iv[0] <= *v && *v <= iv[1]));
-            assert!(held, "t = {t}: sampled state {x:?} is in no flowpipe box");
-            checked += 1;
-        }
-    }
+    let checked = common::assert_samples_in_flowpipe(block, &sim);
     assert!(checked >= 100 * 50, "{checked} sampled states checked");
 }

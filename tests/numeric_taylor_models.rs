@@ -127,6 +127,25 @@ proptest! {
         prop_assert!(contains_big(fi.eval_point(&[z[0], -z[1]]), &exact_at(&[z[0], hi])));
         prop_assert!(f.substitute(1, Interval::new(0.0, 1.5).unwrap()).is_err());
     }
+
+    #[test]
+    fn halving_encloses(b in boxes(2), k in prop::collection::vec(-(1i64 << 20)..=(1i64 << 20), 2), order in 1u32..9, var in 0usize..2, upper: bool) {
+        // f = exp(x0) x1 on the half z_var in [0, 1] (upper) or [-1, 0], re-parametrised
+        // by z_var = (z' +- 1) / 2: the halved model at z' encloses f at the point it
+        // stands for (z' on a dyadic grid, so that point is exact in f64)
+        let z: Vec<f64> = k.iter().map(|k| *k as f64 / f64::from(1u32 << 20)).collect();
+        let x = TaylorModel::from_box(&b, order).unwrap();
+        let f = x[0].compose(Univariate::Exp).unwrap().mul(&x[1]).unwrap();
+        let h = f.halve(var, upper).unwrap();
+        let mut at = z.clone();
+        at[var] = if upper { (z[var] + 1.0) / 2.0 } else { (z[var] - 1.0) / 2.0 };
+        let mut cc = consts();
+        let xe = preimage(&x, &at);
+        let exact = xe[0].exp(P, RM, &mut cc).mul_full_prec(&xe[1]);
+        prop_assert!(contains_big(h.eval_point(&z), &exact), "{} at {:?} (half of {:?})", h.eval_point(&z), z, at);
+        prop_assert!(h.remainder().encloses(f.remainder()));
+        prop_assert!(f.halve(2, upper).is_err());
+    }
 }
 
 /// Remainder width of `sin` composed with the box model over `[c - r, c + r]`.

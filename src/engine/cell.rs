@@ -32,6 +32,98 @@ pub struct Cell {
     pub depth: u32,
     /// Control steps to advance before the set is re-gridded.
     pub steps: usize,
+    /// Where a cell split on its way starts: the models of its tracks at `step`, in the
+    /// variables of the cell it was split from (`None`: the box `bounds`).
+    pub start: Option<Vec<Start>>,
+}
+
+/// One track's models where a split cell starts, and its branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Start {
+    pub x: Vec<TaylorModel>,
+    pub branch: Vec<usize>,
+}
+
+/// A cell's tracks as they stood at the start of control step `step`, so that a cell failing later can be split
+/// there instead of from its start or from a re-gridded box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    pub step: usize,
+    pub starts: Vec<Start>,
+    /// The models are in the cell's own variables (none was re-boxed into new ones), so
+    /// a failure's split variable means the same there.
+    pub own_variables: bool,
+    /// The tracks so far, finished or going: their boxes and window evidence up to `step`.
+    pub tracks: Vec<Track>,
+}
+
+impl Cell {
+    /// The two halves of the cell along its variable `dim`: its box bisected, or its start
+    /// models restricted to each half of `z_dim` ([`TaylorModel::halve`]); `None` when a
+    /// model cannot be halved.
+    pub fn halves(&self, dim: usize) -> Option<[Cell; 2]> {
+        let half = |upper: bool| -> Option<Cell> {
+            let mut c = self.clone();
+            match &self.start {
+                None => {
+                    let (b, mid) = (self.bounds[dim], self.bounds[dim].mid());
+                    c.bounds[dim] =
+                        if upper { Interval::from_bounds(mid, b.hi()) } else { Interval::from_bounds(b.lo(), mid) };
+                    if c.step == 0 && c.branch.is_empty() {
+                        c.origin = c.bounds.clone();
+                    }
+                }
+                Some(starts) => {
+                    let starts: Vec<Start> = starts
+                        .iter()
+                        .map(|s| {
+                            let x = s.x.iter().map(|m| m.halve(dim, upper)).collect::<Result<Vec<_>, _>>().ok()?;
+                            Some(Start { x, branch: s.branch.clone() })
+                        })
+                        .collect::<Option<_>>()?;
+                    c.bounds = starts_box(&starts)?;
+                    c.start = Some(starts);
+                }
+            }
+            c.levels[dim] += 1;
+            c.depth += 1;
+            Some(c)
+        };
+        Some([half(false)?, half(true)?])
+    }
+
+    /// The two cells that go on from `at` (a checkpoint of this cell's run) for the rest
+    /// of this cell's round, halved along the variable `dim` of a failure in this cell's
+    /// variables where the checkpoint's models are in them, else along the variable that
+    /// contributes most to those models ([`split_dim`]).
+    pub fn resumed_halves(&self, at: &Checkpoint, dim: usize) -> Option<[Cell; 2]> {
+        let resumed = self.resumed(at)?;
+        let dim = if at.own_variables {
+            dim
+        } else {
+            let x: Vec<TaylorModel> = at.starts.iter().flat_map(|s| s.x.iter().cloned()).collect();
+            split_dim(&x, &resumed.bounds)
+        };
+        resumed.halves(dim)
+    }
+
+    fn resumed(&self, at: &Checkpoint) -> Option<Cell> {
+        Some(Cell {
+            step: at.step,
+            bounds: starts_box(&at.starts)?,
+            steps: (self.step + self.steps).saturating_sub(at.step).max(1),
+            start: Some(at.starts.clone()),
+            ..self.clone()
+        })
+    }
+}
+
+/// The box of every start's states (the cell's box in the report).
+fn starts_box(starts: &[Start]) -> Option<Vec<Interval>> {
+    starts
+        .iter()
+        .map(|s| s.x.iter().map(TaylorModel::bound).collect::<Vec<_>>())
+        .reduce(|h, b| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect())
 }
 
 /// What became of one track (a cell in one branch).
@@ -67,6 +159,9 @@ pub struct Failure {
     pub why: Why,
     /// The state whose cell variable contributes most to the over-approximation.
     pub dim: usize,
+    /// The cell's tracks at a step between its start and the failure, where it may be
+    /// split instead ([`Checkpoint`]; the latest at most halfway).
+    pub checkpoint: Option<Box<Checkpoint>>,
 }
 
 pub type Outcome = Result<Vec<Track>, Failure>;
@@ -97,17 +192,49 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
                 .and_then(|score| largest_open(&score, &cell.bounds))
                 .unwrap_or_else(|| split_dim(&x, &cell.bounds)),
             why,
+            checkpoint: None,
         }
     };
-    let x0 = initial_models(ctx, &cell.bounds).map_err(|e| {
-        fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[], None)
-    })?;
-    let track =
-        Track { branch: cell.branch.clone(), boxes: Vec::new(), end: End::Horizon, bad: vec![Vec::new(); windows] };
-    let mut live = vec![Live { x: x0, frame: None, branch: cell.branch.clone(), track }];
+    let empty = |branch: &[usize]| Track {
+        branch: branch.to_vec(),
+        boxes: Vec::new(),
+        end: End::Horizon,
+        bad: vec![Vec::new(); windows],
+    };
+    let mut live = match &cell.start {
+        Some(starts) => starts
+            .iter()
+            .map(|s| Live { x: s.x.clone(), frame: None, branch: s.branch.clone(), track: empty(&s.branch) })
+            .collect(),
+        None => {
+            let x0 = initial_models(ctx, &cell.bounds).map_err(|e| {
+                fail(cell.step, ctx.step_time(cell.step), &cell.branch, Why::Expression(e.to_string()), &[], None)
+            })?;
+            vec![Live { x: x0, frame: None, branch: cell.branch.clone(), track: empty(&cell.branch) }]
+        }
+    };
     let mut done: Vec<Track> = Vec::new();
     let last = (cell.step + cell.steps).min(plan.setup.horizon_steps);
+    // The last two checkpoints, taken at power-of-two offsets from the cell's start: the
+    // latest at most halfway to any later failure is one of them.
+    let mut saved: Vec<Checkpoint> = Vec::new();
+    let halfway = |saved: &mut Vec<Checkpoint>, mut f: Failure| {
+        let half = cell.step + f.step.saturating_sub(cell.step) / 2;
+        f.checkpoint = saved.iter().rposition(|c| c.step <= half).map(|i| Box::new(saved.swap_remove(i)));
+        f
+    };
     for k in cell.step..last {
+        if (k - cell.step).is_power_of_two() {
+            if saved.len() == 2 {
+                saved.remove(0);
+            }
+            saved.push(Checkpoint {
+                step: k,
+                starts: live.iter().map(|l| Start { x: l.x.clone(), branch: l.branch.clone() }).collect(),
+                own_variables: live.iter().all(|l| l.frame.is_none()),
+                tracks: done.iter().cloned().chain(live.iter().map(|l| l.track.clone())).collect(),
+            });
+        }
         let mut next: Vec<Live> = Vec::new();
         for l in live {
             if ctx.out_of_time() {
@@ -122,7 +249,7 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
                     next.extend(step.going);
                     done.extend(step.finished);
                 }
-                Err(f) => return Err(f),
+                Err(f) => return Err(halfway(&mut saved, f)),
             }
         }
         live = next;
@@ -132,8 +259,9 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         }
     }
     for mut l in live {
-        check_reach(ctx, last, &l.x)
-            .map_err(|why| fail(last, ctx.step_time(last), &l.branch, why, &l.x, l.frame.as_deref()))?;
+        check_reach(ctx, last, &l.x).map_err(|why| {
+            halfway(&mut saved, fail(last, ctx.step_time(last), &l.branch, why, &l.x, l.frame.as_deref()))
+        })?;
         l.track.end = if last == plan.setup.horizon_steps {
             End::Horizon
         } else {

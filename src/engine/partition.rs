@@ -40,6 +40,9 @@ pub struct Round {
     pub shortened: usize,
     /// Cell runs that succeeded with symbolic remainders (the ladder's last rung).
     pub symbolic: usize,
+    /// Splits (counted in `splits`) of a cell that failed late, made where it stood
+    /// between its start and the failure rather than from its start.
+    pub resumed: usize,
     pub steps: usize,
     pub levels: Vec<u32>,
 }
@@ -113,6 +116,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                 branch: branch.clone(),
                 why: Why::Budget(format!("more than {MAX_GROUPS} (step, branch) groups are pending")),
                 dim: 0,
+                checkpoint: None,
             };
             let cell = Cell {
                 step,
@@ -122,6 +126,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                 levels: group.levels,
                 depth: 0,
                 steps: group.steps,
+                start: None,
             };
             out.stuck = Some(Stuck { failure, cell });
             return out;
@@ -143,6 +148,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                 levels: group.levels.clone(),
                 depth: 0,
                 steps: group.steps.max(1),
+                start: None,
             })
             .collect();
         let mut round = Round {
@@ -152,6 +158,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
             splits: 0,
             shortened: 0,
             symbolic: 0,
+            resumed: 0,
             steps: group.steps.max(1),
             levels: group.levels.clone(),
         };
@@ -201,20 +208,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                             *f = (*f).max(*l);
                         }
                         for t in tracks {
-                            // Keyed by the branch as it was at the box's step, so that
-                            // the last mode of an entry is the mode in force there.
-                            for (k, len, b) in t.boxes {
-                                let at_step = t.branch[..len.min(t.branch.len())].to_vec();
-                                out.flowpipe
-                                    .entry((at_step, k))
-                                    .and_modify(|h| h.iter_mut().zip(&b).for_each(|(a, x)| *a = a.hull(*x)))
-                                    .or_insert(b);
-                            }
-                            for (w, bad) in t.bad.into_iter().enumerate() {
-                                if let Some(slot) = out.bad.get_mut(w) {
-                                    slot.extend(bad);
-                                }
-                            }
+                            record(&mut out, &t);
                             if let End::At { step: at, bounds } = t.end {
                                 let g = pending.entry((at, t.branch.clone())).or_insert_with(|| Group {
                                     boxes: Vec::new(),
@@ -246,13 +240,27 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         let late = failure.why.splits() && progress >= 1 && cell.steps > 1;
                         if late && !(can_split && cell.depth < limits.late_splits) {
                             // Over-approximation that grew over the steps and did not yield
-                            // to a few bisections: re-grid earlier.
-                            let mut c = cell;
-                            c.steps = (progress / 2).max(1);
-                            round.shortened += 1;
-                            next.push(c);
-                        } else if can_split {
-                            next.extend(bisect(&cell, failure.dim));
+                            // to a few bisections: split where the cell stood on its way,
+                            // keeping the models' dependencies, else re-grid earlier.
+                            let halves = failure
+                                .checkpoint
+                                .as_deref()
+                                .filter(|_| can_split)
+                                .and_then(|at| Some((at, cell.resumed_halves(at, failure.dim)?)));
+                            if let Some((at, halves)) = halves {
+                                at.tracks.iter().for_each(|t| record(&mut out, t));
+                                next.extend(halves);
+                                out.stats.splits += 1;
+                                round.splits += 1;
+                                round.resumed += 1;
+                            } else {
+                                let mut c = cell;
+                                c.steps = (progress / 2).max(1);
+                                round.shortened += 1;
+                                next.push(c);
+                            }
+                        } else if let Some(halves) = cell.halves(failure.dim).filter(|_| can_split) {
+                            next.extend(halves);
                             out.stats.splits += 1;
                             round.splits += 1;
                         } else {
@@ -292,21 +300,21 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
     out
 }
 
-/// The two halves of `cell` along state `dim`.
-fn bisect(cell: &Cell, dim: usize) -> [Cell; 2] {
-    let b = cell.bounds[dim];
-    let mid = b.mid();
-    let halves = [Interval::from_bounds(b.lo(), mid), Interval::from_bounds(mid, b.hi())];
-    halves.map(|h| {
-        let mut c = cell.clone();
-        c.bounds[dim] = h;
-        if c.step == 0 && c.branch.is_empty() {
-            c.origin = c.bounds.clone();
+/// A track's boxes (keyed by the branch as it was at the box's step, so that the last
+/// mode of an entry is the mode in force there) and window evidence, into the run.
+fn record(out: &mut Run, t: &super::cell::Track) {
+    for (k, len, b) in &t.boxes {
+        let at_step = t.branch[..(*len).min(t.branch.len())].to_vec();
+        out.flowpipe
+            .entry((at_step, *k))
+            .and_modify(|h| h.iter_mut().zip(b).for_each(|(a, x)| *a = a.hull(*x)))
+            .or_insert_with(|| b.clone());
+    }
+    for (w, bad) in t.bad.iter().enumerate() {
+        if let Some(slot) = out.bad.get_mut(w) {
+            slot.extend(bad.iter().copied());
         }
-        c.levels[dim] += 1;
-        c.depth += 1;
-        c
-    })
+    }
 }
 
 /// Grid counts reduced (finest states first) until the grid has at most `MAX_GRID`

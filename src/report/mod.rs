@@ -91,6 +91,11 @@ pub struct RoundReport {
     /// reports before them).
     #[serde(default)]
     pub symbolic: usize,
+    /// Of `splits`, those of a cell that failed late made where it stood on its way (a
+    /// checkpoint between its start and the failure) instead of from its start (0 in
+    /// reports before them).
+    #[serde(default)]
+    pub resumed: usize,
     /// Control steps the round's cells were advanced before re-gridding.
     pub steps: usize,
     /// Grid level per state (the round's cells are about `2^-level` of its set's extent).
@@ -285,6 +290,7 @@ pub fn block(plan: &ReachPlan, r: &BlockResult, wall_s: f64) -> BlockReport {
                     splits: x.splits,
                     shortened: x.shortened,
                     symbolic: x.symbolic,
+                    resumed: x.resumed,
                     steps: x.steps,
                     levels: x.levels.clone(),
                 })

@@ -91,3 +91,39 @@ pub fn rendered(c: &Checked) -> String {
     let text = hnnc::diag::render_terminal(&c.sources, &c.diagnostics, false);
     text.replace(&format!("{}/", root().display()), "")
 }
+
+/// The boxes of a report block's flowpipe whose time holds `t`.
+pub fn boxes_at(block: &serde_json::Value, t: f64) -> Vec<Vec<[f64; 2]>> {
+    let entries = block["flowpipe"].as_array().expect("flowpipe");
+    entries
+        .iter()
+        .filter(|e| e["t"][0].as_f64().unwrap_or(f64::NAN) <= t && t <= e["t"][1].as_f64().unwrap_or(f64::NAN))
+        .map(|e| {
+            e["box"]
+                .as_array()
+                .expect("box")
+                .iter()
+                .map(|b| [b[0].as_f64().unwrap_or(f64::NAN), b[1].as_f64().unwrap_or(f64::NAN)])
+                .collect()
+        })
+        .collect()
+}
+
+/// Asserts that every state of every trajectory of `hnnc simulate`'s first block (`sim`)
+/// lies in a box of the report block's flowpipe whose time holds its time; the number of
+/// states checked.
+pub fn assert_samples_in_flowpipe(block: &serde_json::Value, sim: &serde_json::Value) -> usize {
+    let mut checked = 0;
+    for traj in sim["blocks"][0]["trajectories"].as_array().expect("trajectories") {
+        let times = traj["times"].as_array().expect("times");
+        let states = traj["states"].as_array().expect("states");
+        for (t, x) in times.iter().zip(states) {
+            let t = t.as_f64().expect("time");
+            let x: Vec<f64> = x.as_array().expect("state").iter().map(|v| v.as_f64().expect("value")).collect();
+            let held = boxes_at(block, t).iter().any(|b| b.iter().zip(&x).all(|(iv, v)| iv[0] <= *v && *v <= iv[1]));
+            assert!(held, "t = {t}: sampled state {x:?} is in no flowpipe box");
+            checked += 1;
+        }
+    }
+    checked
+}

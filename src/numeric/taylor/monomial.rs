@@ -36,6 +36,12 @@ pub(crate) fn without(m: Mono, var: usize) -> Mono {
     m - (e << (8 * var)) - (e << DEGREE_SHIFT)
 }
 
+/// `m z_var^e` (the exponent of `var` in `m` plus `e`).
+pub(crate) fn times_power(m: Mono, var: usize, e: u32) -> Mono {
+    let e = e as u128;
+    m + (e << (8 * var)) + (e << DEGREE_SHIFT)
+}
+
 /// The variable `v` if `m` is a positive power of `z_v` alone.
 pub(crate) fn single_var(m: Mono) -> Option<usize> {
     let exps = m & ((1u128 << DEGREE_SHIFT) - 1);
