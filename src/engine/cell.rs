@@ -35,6 +35,9 @@ pub struct Cell {
     /// Where a cell split on its way starts: the models of its tracks at `step`, in the
     /// variables of the cell it was split from (`None`: the box `bounds`).
     pub start: Option<Vec<Start>>,
+    /// Whether the run keeps checkpoints ([`Checkpoint`]: copies of its models, which
+    /// only a cell past its bisections from the start would split at).
+    pub checkpoints: bool,
 }
 
 /// One track's models where a split cell starts, and its branch.
@@ -224,7 +227,7 @@ pub fn reach(ctx: &Ctx<'_>, cell: &Cell) -> Outcome {
         f
     };
     for k in cell.step..last {
-        if (k - cell.step).is_power_of_two() {
+        if cell.checkpoints && (k - cell.step).is_power_of_two() {
             if saved.len() == 2 {
                 saved.remove(0);
             }

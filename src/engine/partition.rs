@@ -127,6 +127,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                 depth: 0,
                 steps: group.steps,
                 start: None,
+                checkpoints: false,
             };
             out.stuck = Some(Stuck { failure, cell });
             return out;
@@ -149,6 +150,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                 depth: 0,
                 steps: group.steps.max(1),
                 start: None,
+                checkpoints: limits.late_splits == 0,
             })
             .collect();
         let mut round = Round {
@@ -249,7 +251,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                                 .and_then(|at| Some((at, cell.resumed_halves(at, failure.dim)?)));
                             if let Some((at, halves)) = halves {
                                 at.tracks.iter().for_each(|t| record(&mut out, t));
-                                next.extend(halves);
+                                next.extend(halves.map(|h| checkpointed(h, limits)));
                                 out.stats.splits += 1;
                                 round.splits += 1;
                                 round.resumed += 1;
@@ -260,7 +262,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                                 next.push(c);
                             }
                         } else if let Some(halves) = cell.halves(failure.dim).filter(|_| can_split) {
-                            next.extend(halves);
+                            next.extend(halves.map(|h| checkpointed(h, limits)));
                             out.stats.splits += 1;
                             round.splits += 1;
                         } else {
@@ -298,6 +300,13 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
         out.rounds.push(round);
     }
     out
+}
+
+/// `cell`, keeping checkpoints once it is past the bisections from its start (before, a
+/// late failure bisects it from there, and copies of its models would go unused).
+fn checkpointed(mut cell: Cell, limits: Limits) -> Cell {
+    cell.checkpoints = cell.depth >= limits.late_splits;
+    cell
 }
 
 /// A track's boxes (keyed by the branch as it was at the box's step, so that the last
