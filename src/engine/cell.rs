@@ -47,8 +47,8 @@ pub struct Start {
     pub branch: Vec<usize>,
 }
 
-/// A cell's tracks as they stood at the start of control step `step`, so that a cell failing later can be split
-/// there instead of from its start or from a re-gridded box.
+/// A cell's tracks as they stood at the start of control step `step`, so that a cell
+/// failing later can be split there instead of from its start or from a re-gridded box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
     pub step: usize,
