@@ -12,13 +12,6 @@ use common::hnnc;
 use serde_json::Value;
 use std::path::PathBuf;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hnnc-checkpoint-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
 /// `specs/benchmarks/tora.hnn`'s plant and ReLU planner on 1/256 of its initial box.
 fn spec(net: &str) -> String {
     format!(
@@ -54,7 +47,7 @@ verify C on Corner {{}}
 fn a_cell_split_where_it_stood_keeps_every_trajectory() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let net = root.join("specs/benchmarks/nets/TORA_ReLU_controller.polar");
-    let dir = temp_dir("tora");
+    let dir = common::temp_dir("checkpoint-tora");
     let path = dir.join("tora_corner.hnn");
     std::fs::write(&path, spec(&net.display().to_string())).expect("write spec");
     let (p, report, samples) = (path.display().to_string(), dir.join("report.json"), dir.join("samples.json"));

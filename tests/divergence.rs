@@ -11,7 +11,7 @@ use common::hnnc;
 use hnnc::plan::ReachPlan;
 use hnnc::sim::{Loop, load_networks, sample_block, step_spread};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// `x` drifts at its own rate `v in [1, 2]`, `x = x0 + v t`; the goal `x >= 2.9` takes the
 /// fastest trajectories (x0 = 1, v = 2) at the step of t = 1 s and the slowest (x0 = 0,
@@ -23,13 +23,6 @@ scenario Run for Drift { initial { x in [0, 1]; v in [1, 2] } goal far { x >= 2.
 verify Hold on Run {}
 ";
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hnnc-divergence-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
 fn plan_of(path: &Path) -> ReachPlan {
     let checked = hnnc::check::check_file(path, &hnnc::check::DiskFiles, &common::options());
     assert!(!checked.has_errors(), "{}", common::rendered(&checked));
@@ -38,7 +31,7 @@ fn plan_of(path: &Path) -> ReachPlan {
 
 #[test]
 fn the_spread_holds_every_sample_until_one_stops() {
-    let dir = temp_dir("spread");
+    let dir = common::temp_dir("divergence-spread");
     let path = dir.join("drift.hnn");
     std::fs::write(&path, SPEC).expect("write");
     let plan = plan_of(&path);
@@ -74,7 +67,7 @@ fn the_spread_holds_every_sample_until_one_stops() {
 /// re-gridded from exploded ends); with it, a few dozen cells prove it.
 #[test]
 fn the_unicycle_is_proved_with_cells_failing_where_they_diverge() {
-    let dir = temp_dir("unicycle");
+    let dir = common::temp_dir("divergence-unicycle");
     let report = dir.join("report.json");
     let out = dir.join("samples.json");
     let (r, o) = (report.display().to_string(), out.display().to_string());

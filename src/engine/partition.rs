@@ -209,20 +209,22 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                         for (f, l) in finest.iter_mut().zip(&cell.levels) {
                             *f = (*f).max(*l);
                         }
-                        for t in tracks {
-                            record(&mut out, &t);
-                            if let End::At { step: at, bounds } = t.end {
-                                let g = pending.entry((at, t.branch.clone())).or_insert_with(|| Group {
+                        for mut t in tracks {
+                            let end = std::mem::replace(&mut t.end, End::Horizon);
+                            let branch = t.branch.clone();
+                            record(&mut out, t);
+                            if let End::At { step: at, bounds } = end {
+                                let g = pending.entry((at, branch.clone())).or_insert_with(|| Group {
                                     boxes: Vec::new(),
                                     levels: vec![0; d],
                                     steps: horizon,
                                 });
                                 g.boxes.push((bounds, cell.origin.clone()));
-                                fed.push((at, t.branch));
+                                fed.push((at, branch));
                             }
                         }
                     }
-                    Err(failure) => {
+                    Err(mut failure) => {
                         // A cell that keeps meeting a set after a few bisections may be
                         // genuinely unsafe: look for a trajectory from its initial states.
                         if matches!(failure.why, Why::UnsafeMet { .. } | Why::ReachNotProven { .. })
@@ -246,11 +248,11 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                             // keeping the models' dependencies, else re-grid earlier.
                             let halves = failure
                                 .checkpoint
-                                .as_deref()
+                                .take()
                                 .filter(|_| can_split)
-                                .and_then(|at| Some((at, cell.resumed_halves(at, failure.dim)?)));
-                            if let Some((at, halves)) = halves {
-                                at.tracks.iter().for_each(|t| record(&mut out, t));
+                                .and_then(|at| Some((cell.resumed_halves(&at, failure.dim)?, at)));
+                            if let Some((halves, at)) = halves {
+                                at.tracks.into_iter().for_each(|t| record(&mut out, t));
                                 next.extend(halves.map(|h| checkpointed(h, limits)));
                                 out.stats.splits += 1;
                                 round.splits += 1;
@@ -261,7 +263,7 @@ pub fn run(ctx: &Ctx<'_>, initial: &[Interval], counts: &[usize], limits: Limits
                                 round.shortened += 1;
                                 next.push(c);
                             }
-                        } else if let Some(halves) = cell.halves(failure.dim).filter(|_| can_split) {
+                        } else if let Some(halves) = can_split.then(|| cell.halves(failure.dim)).flatten() {
                             next.extend(halves.map(|h| checkpointed(h, limits)));
                             out.stats.splits += 1;
                             round.splits += 1;
@@ -311,17 +313,17 @@ fn checkpointed(mut cell: Cell, limits: Limits) -> Cell {
 
 /// A track's boxes (keyed by the branch as it was at the box's step, so that the last
 /// mode of an entry is the mode in force there) and window evidence, into the run.
-fn record(out: &mut Run, t: &super::cell::Track) {
-    for (k, len, b) in &t.boxes {
-        let at_step = t.branch[..(*len).min(t.branch.len())].to_vec();
+fn record(out: &mut Run, t: super::cell::Track) {
+    for (k, len, b) in t.boxes {
+        let at_step = t.branch[..len.min(t.branch.len())].to_vec();
         out.flowpipe
-            .entry((at_step, *k))
-            .and_modify(|h| h.iter_mut().zip(b).for_each(|(a, x)| *a = a.hull(*x)))
-            .or_insert_with(|| b.clone());
+            .entry((at_step, k))
+            .and_modify(|h| h.iter_mut().zip(&b).for_each(|(a, x)| *a = a.hull(*x)))
+            .or_insert(b);
     }
-    for (w, bad) in t.bad.iter().enumerate() {
+    for (w, bad) in t.bad.into_iter().enumerate() {
         if let Some(slot) = out.bad.get_mut(w) {
-            slot.extend(bad.iter().copied());
+            slot.extend(bad);
         }
     }
 }

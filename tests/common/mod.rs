@@ -9,6 +9,14 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// A fresh, empty folder `hnnc-NAME-PID` under the system's temporary folder.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hnnc-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
 /// Runs the built `hnnc` from the project root.
 pub fn hnnc(args: &[&str]) -> std::process::Output {
     match std::process::Command::new(env!("CARGO_BIN_EXE_hnnc")).args(args).current_dir(root()).output() {

@@ -62,6 +62,8 @@ impl TaylorModel {
                 continue;
             }
             let base = monomial::without(m, var);
+            // 2^-e, exactly (halving is exact far above the subnormals)
+            let scale = (0..e).fold(1.0f64, |s, _| s * 0.5);
             let mut binom: u128 = 1;
             for j in 0..=e {
                 if j > 0 {
@@ -69,9 +71,7 @@ impl TaylorModel {
                     binom = binom * u128::from(e - j + 1) / u128::from(j);
                 }
                 let sign = if upper || (e - j).is_multiple_of(2) { 1.0 } else { -1.0 };
-                // 2^-e, exactly (halving is exact far above the subnormals)
                 let w = binom as f64;
-                let scale = (0..e).fold(1.0f64, |s, _| s * 0.5);
                 let (d, de) = if w as u128 == binom {
                     super::polynomial::mul_err(c, sign * w * scale)
                 } else {
