@@ -220,12 +220,6 @@ impl Target {
     }
 }
 
-/// The remainder growth a sub-step may have ([`FlowSettings::accuracy`]): 1 % of a
-/// state's width per control step at the sub-step's rate. Chosen on the TORA corner of
-/// `tests/checkpoint.rs` alone (0.1, 0.01 and 0.001 tried: 33, 11 and 11 cell runs),
-/// before the benchmark table was rerun with it (`docs/performance.md`).
-const SUBSTEP_ACCURACY: f64 = 0.01;
-
 /// Segments per control period, at least, when the plant has disturbances and a set is
 /// checked over continuous time.
 const DISTURBED_SEGMENTS: f64 = 16.0;
@@ -496,7 +490,6 @@ pub fn verify(plan: &ReachPlan, nets: &[Network], opts: Options<'_>) -> BlockRes
         // (`sets::segments_hull`, `sets::SegmentBox`).
         hull_ldb_iterations: 0,
         deadline,
-        accuracy: Some(SUBSTEP_ACCURACY),
         ..FlowSettings::default()
     };
     let ctx = Ctx {

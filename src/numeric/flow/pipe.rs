@@ -184,10 +184,6 @@ pub fn flowpipe_until(
     let mut segments = Vec::new();
     let (mut t_lo, mut t_hi) = (0.0f64, 0.0f64); // encloses the exact elapsed time
     let mut delta = settings.max_step.min(h.hi());
-    // The growth rate of the last sub-step refused for accuracy, and the largest rate
-    // that halving did not reduce.
-    let mut refused: Option<f64> = None;
-    let mut irreducible = 0.0f64;
     loop {
         if settings.deadline.is_some_and(|d| std::time::Instant::now() >= d) {
             return Err(FlowError::Deadline);
@@ -215,25 +211,6 @@ pub fn flowpipe_until(
                 continue;
             }
         };
-        // A verified sub-step whose remainder grows too fast is retried at half the length
-        // while that halves the growth ([`FlowSettings::accuracy`]); growth that halving
-        // does not reduce (an input's remainder, carried ones) is what this flowpipe pays
-        // anyway, and later sub-steps accept up to twice it.
-        if let Some(acc) = settings.accuracy
-            && d * 0.5 >= settings.min_step
-            && segments.len() as f64 + (remaining_up / (d * 0.5)).ceil() <= settings.max_segments as f64
-        {
-            let rate = growth_rate(&x, &models, d, h.hi());
-            if rate > acc.max(2.0 * irreducible) {
-                if refused.is_none_or(|r| rate < 0.5 * r) {
-                    refused = Some(rate);
-                    delta = d * 0.5;
-                    continue;
-                }
-                irreducible = irreducible.max(rate);
-            }
-        }
-        refused = None;
         let public: Vec<TaylorModel> = models.iter().map(forget).collect::<Result<_, _>>()?;
         let hull = models
             .iter()
@@ -271,22 +248,6 @@ pub fn flowpipe_until(
         t_hi = add_up(t_hi, d);
         delta = (d * 1.5).min(settings.max_step);
     }
-}
-
-/// How fast a sub-step of length `d` from `x0` to `models` grows the remainders: the
-/// largest growth of a state's remainder width, extrapolated to the whole step `h` at
-/// this rate and relative to the state's width at the sub-step's start (plus 1e-6 of its
-/// magnitude, so a state near a point still has a scale). An estimate, no claim.
-fn growth_rate(x0: &[TaylorModel], models: &[TaylorModel], d: f64, h: f64) -> f64 {
-    models
-        .iter()
-        .zip(x0)
-        .map(|(m, x)| {
-            let b = x.bound();
-            let scale = b.width_up() + 1e-6 * b.mag() + 1e-12;
-            (m.remainder().width_up() - x.remainder().width_up()).max(0.0) / d * h / scale
-        })
-        .fold(0.0, f64::max)
 }
 
 /// The width of the part of an input held constant over the step but unknown that a

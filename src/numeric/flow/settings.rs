@@ -40,13 +40,6 @@ pub struct FlowSettings {
     /// (checked before every sub-step), so a caller's time limit holds inside a long
     /// control step too.
     pub deadline: Option<std::time::Instant>,
-    /// The largest remainder growth a sub-step may have, as a fraction of each state's
-    /// width per control step at the sub-step's rate (`None`: any verified sub-step is
-    /// taken). A sub-step that grows faster is retried at half the length while that
-    /// halves the growth, within [`FlowSettings::max_segments`]. Measured on TORA's ReLU
-    /// controller: a verified 0.5 s sub-step carried a remainder 300 times the set's
-    /// width (`docs/performance.md`).
-    pub accuracy: Option<f64>,
 }
 
 impl Default for FlowSettings {
@@ -64,7 +57,6 @@ impl Default for FlowSettings {
             max_segments: usize::MAX,
             symbolic_remainders: false,
             deadline: None,
-            accuracy: None,
         }
     }
 }
