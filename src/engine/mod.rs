@@ -47,6 +47,13 @@ pub const DEFAULT_ORDER: u32 = 4;
 /// split (and the validated replay's). Order 5 costs several times order 4 (a product of
 /// 12-variable models has 6188 monomials against 1820), while most cells need only 4.
 pub const RAISED_ORDER: u32 = 5;
+/// The raised order is a rung only where a model in the states and time holds at most
+/// this many monomials at it (64 KiB of terms): beyond, a network's layers of such models
+/// are what fills the memory. QUAD's 12 states give 8,568 at order 5 (2,380 at 4):
+/// with the rung its full block reached step 7 of 50 in 120 s at 85 MB, without it
+/// it is SAFE at 43 MB (`docs/performance.md`). Every other benchmark has at most
+/// 6 states (792).
+pub const MAX_RAISED_MONOMIALS: u64 = 4096;
 /// Default network over-approximation (`method` in a verify block).
 pub const DEFAULT_METHOD: Method = Method::Taylor { order: 4 };
 
@@ -277,6 +284,12 @@ pub struct Ctx<'a> {
     pub spread: Vec<Option<Vec<(f64, f64)>>>,
 }
 
+/// The monomials of degree at most `order` in `n` variables, `C(n + order, order)`
+/// (each partial product `C(n + k, k)` is an integer; saturating where it overflows).
+fn monomials(n: usize, order: u32) -> u64 {
+    (1..=u64::from(order)).fold(1u64, |c, k| c.saturating_mul((n as u64).saturating_add(k)) / k)
+}
+
 impl Ctx<'_> {
     /// The same context with Taylor models of another order.
     pub fn at_order(&self, order: u32) -> Self {
@@ -290,10 +303,13 @@ impl Ctx<'_> {
     /// reached step 13 in 40 s at 4, in 150 s at 5; TORA's chain `x4' = u` carries
     /// the network's remainder through every later step, which intervals wrap), where a
     /// noise variable per state fits beside the cell's and time (not for QUAD's 12
-    /// states, where the rung would only repeat the one before).
+    /// states, where the rung would only repeat the one before). The raised order only
+    /// where its models stay small ([`MAX_RAISED_MONOMIALS`]).
     pub fn rungs(&self) -> Vec<Self> {
         let order = self.order.max(RAISED_ORDER);
-        let mut rungs: Vec<Self> = (self.order < order).then(|| self.at_order(order)).into_iter().collect();
+        let small = monomials(self.plan.system.states.len() + 1, order) <= MAX_RAISED_MONOMIALS;
+        let mut rungs: Vec<Self> =
+            (self.order < order && small).then(|| self.at_order(order)).into_iter().collect();
         if !self.settings.symbolic_remainders && cell::noise_fits(self.plan.system.states.len()) {
             let mut symbolic = self.clone();
             symbolic.settings.symbolic_remainders = true;

@@ -3,7 +3,7 @@
 use super::cell::splittable;
 use super::lower::{relu, saturate};
 use super::partition::grid;
-use super::safe_windows;
+use super::{MAX_RAISED_MONOMIALS, monomials, safe_windows};
 use crate::check::bounds::decimal;
 use crate::check::model::{Bounds, Range, switch_pick};
 use crate::numeric::{Interval, TaylorModel};
@@ -99,4 +99,16 @@ fn the_relu_relaxation_encloses_relu() {
         assert!(r.eval_point(&[z]).contains(v.max(0.0)), "relu at z = {z}");
         assert!(s.eval_point(&[z]).contains(v.clamp(-1.0, 1.0)), "saturate at z = {z}");
     }
+}
+
+/// The monomial counts that decide where the raised order is a rung: QUAD's 12 states and
+/// time are past the bound at order 5, the 6-state plants (ACC, attitude control) are not.
+#[test]
+fn the_raised_order_is_a_rung_where_its_models_are_small() {
+    assert_eq!(monomials(13, 4), 2380);
+    assert_eq!(monomials(13, 5), 8568);
+    assert_eq!(monomials(7, 5), 792);
+    assert_eq!(monomials(3, 0), 1);
+    assert_eq!(monomials(usize::MAX, 5), u64::MAX / 5);
+    assert!(monomials(13, 5) > MAX_RAISED_MONOMIALS && monomials(7, 5) <= MAX_RAISED_MONOMIALS);
 }
