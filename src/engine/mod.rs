@@ -48,11 +48,11 @@ pub const DEFAULT_ORDER: u32 = 4;
 /// 12-variable models has 6188 monomials against 1820), while most cells need only 4.
 pub const RAISED_ORDER: u32 = 5;
 /// The raised order is a rung only where a model in the states and time holds at most
-/// this many monomials at it (64 KiB of terms): beyond, a network's layers of such models
-/// are what fills the memory. QUAD's 12 states give 8,568 at order 5 (2,380 at 4):
+/// this many monomials at it (128 KiB of 32-byte terms): beyond, a network's layers of
+/// such models are what fills the memory. QUAD's 12 states give 8,568 at order 5 (2,380 at 4):
 /// with the rung its full block reached step 7 of 50 in 120 s at 85 MB, without it
-/// it is SAFE at 43 MB (`docs/performance.md`). Every other benchmark has at most
-/// 6 states (792).
+/// it is SAFE at 43 MB (`docs/performance.md`). Of the other benchmarks only Airplane
+/// (12 states, falsified by sampling before any cell runs) is past it.
 pub const MAX_RAISED_MONOMIALS: u64 = 4096;
 /// Default network over-approximation (`method` in a verify block).
 pub const DEFAULT_METHOD: Method = Method::Taylor { order: 4 };

@@ -102,7 +102,7 @@ fn the_relu_relaxation_encloses_relu() {
 }
 
 /// The monomial counts that decide where the raised order is a rung: QUAD's 12 states and
-/// time are past the bound at order 5, the 6-state plants (ACC, attitude control) are not.
+/// time are past the bound at order 5, 9 states are not.
 #[test]
 fn the_raised_order_is_a_rung_where_its_models_are_small() {
     assert_eq!(monomials(13, 4), 2380);
@@ -110,5 +110,5 @@ fn the_raised_order_is_a_rung_where_its_models_are_small() {
     assert_eq!(monomials(7, 5), 792);
     assert_eq!(monomials(3, 0), 1);
     assert_eq!(monomials(usize::MAX, 5), u64::MAX / 5);
-    assert!(monomials(13, 5) > MAX_RAISED_MONOMIALS && monomials(7, 5) <= MAX_RAISED_MONOMIALS);
+    assert!(monomials(13, 5) > MAX_RAISED_MONOMIALS && monomials(10, 5) <= MAX_RAISED_MONOMIALS);
 }
