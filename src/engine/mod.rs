@@ -308,8 +308,7 @@ impl Ctx<'_> {
     pub fn rungs(&self) -> Vec<Self> {
         let order = self.order.max(RAISED_ORDER);
         let small = monomials(self.plan.system.states.len() + 1, order) <= MAX_RAISED_MONOMIALS;
-        let mut rungs: Vec<Self> =
-            (self.order < order && small).then(|| self.at_order(order)).into_iter().collect();
+        let mut rungs: Vec<Self> = (self.order < order && small).then(|| self.at_order(order)).into_iter().collect();
         if !self.settings.symbolic_remainders && cell::noise_fits(self.plan.system.states.len()) {
             let mut symbolic = self.clone();
             symbolic.settings.symbolic_remainders = true;
