@@ -123,10 +123,15 @@ impl Cell {
 
 /// The box of every start's states (the cell's box in the report).
 fn starts_box(starts: &[Start]) -> Option<Vec<Interval>> {
-    starts
-        .iter()
-        .map(|s| s.x.iter().map(TaylorModel::bound).collect::<Vec<_>>())
-        .reduce(|h, b| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect())
+    starts.iter().fold(None, |h, s| Some(joined(h, s.x.iter().map(TaylorModel::bound).collect())))
+}
+
+/// The hull of the box `h` (`None`: no box yet) and the box `b`.
+fn joined(h: Option<Vec<Interval>>, b: Vec<Interval>) -> Vec<Interval> {
+    match h {
+        None => b,
+        Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
+    }
 }
 
 /// What became of one track (a cell in one branch).
@@ -342,12 +347,7 @@ pub(super) fn jump(ctx: &Ctx<'_>, k: usize, x: &[TaylorModel]) -> Result<Jump, W
 fn jump_boxes(k: usize, at: &Jump) -> Option<Vec<Interval>> {
     let bound = |x: &[TaylorModel]| x.iter().map(TaylorModel::bound).collect::<Vec<_>>();
     let mut out: Option<Vec<Interval>> = None;
-    let mut add = |b: Vec<Interval>| {
-        out = Some(match out.take() {
-            None => b,
-            Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
-        })
-    };
+    let mut add = |b: Vec<Interval>| out = Some(joined(out.take(), b));
     if k == 0 {
         add(bound(&at.before));
     }
@@ -455,8 +455,7 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
     let resets = law(ctx, m).is_ok_and(|(_, r)| !r.is_empty());
     let mut hull: Option<Vec<Interval>> = from.jump.map(<[Interval]>::to_vec);
     if resets {
-        let b: Vec<Interval> = x.iter().map(TaylorModel::bound).collect();
-        hull = Some(hull.map_or(b.clone(), |h| h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect()));
+        hull = Some(joined(hull, x.iter().map(TaylorModel::bound).collect()));
     }
     let start = ctx.step_time(from.k);
     let boxes: Vec<SegmentBox<'_>> = fp.segments.iter().map(SegmentBox::new).collect();
@@ -484,10 +483,7 @@ fn mode_step(ctx: &Ctx<'_>, from: &StepStart<'_>, m: Option<usize>, mut track: T
         segment_window_evidence(ctx, b, &mut track);
     }
     if let Some(b) = segments_hull(&boxes) {
-        hull = Some(match hull {
-            None => b,
-            Some(h) => h.iter().zip(&b).map(|(a, c)| a.hull(*c)).collect(),
-        });
+        hull = Some(joined(hull, b));
     }
     if let Some(h) = hull {
         track.boxes.push((from.k, track.branch.len(), h));

@@ -24,6 +24,7 @@ mod tests;
 use crate::check::model::Partition;
 use crate::nn::Network;
 use crate::nn::bounds::Method;
+use crate::numeric::taylor::monomial_count;
 use crate::numeric::{self, FlowSettings, Interval};
 use crate::plan::ReachPlan;
 // Human text rounds its numbers (`numeric::show`); the JSON keeps them exact.
@@ -53,7 +54,7 @@ pub const RAISED_ORDER: u32 = 5;
 /// with the rung its full block reached step 7 of 50 in 120 s at 85 MB, without it
 /// it is SAFE at 43 MB (`docs/performance.md`). Of the other benchmarks only Airplane
 /// (12 states, falsified by sampling before any cell runs) is past it.
-pub const MAX_RAISED_MONOMIALS: u64 = 4096;
+pub const MAX_RAISED_MONOMIALS: usize = 4096;
 /// Default network over-approximation (`method` in a verify block).
 pub const DEFAULT_METHOD: Method = Method::Taylor { order: 4 };
 
@@ -284,12 +285,6 @@ pub struct Ctx<'a> {
     pub spread: Vec<Option<Vec<(f64, f64)>>>,
 }
 
-/// The monomials of degree at most `order` in `n` variables, `C(n + order, order)`
-/// (each partial product `C(n + k, k)` is an integer; saturating where it overflows).
-fn monomials(n: usize, order: u32) -> u64 {
-    (1..=u64::from(order)).fold(1u64, |c, k| c.saturating_mul((n as u64).saturating_add(k)) / k)
-}
-
 impl Ctx<'_> {
     /// The same context with Taylor models of another order.
     pub fn at_order(&self, order: u32) -> Self {
@@ -307,7 +302,8 @@ impl Ctx<'_> {
     /// where its models stay small ([`MAX_RAISED_MONOMIALS`]).
     pub fn rungs(&self) -> Vec<Self> {
         let order = self.order.max(RAISED_ORDER);
-        let small = monomials(self.plan.system.states.len() + 1, order) <= MAX_RAISED_MONOMIALS;
+        let terms = monomial_count(self.plan.system.states.len() + 1, order, MAX_RAISED_MONOMIALS + 1);
+        let small = terms <= MAX_RAISED_MONOMIALS;
         let mut rungs: Vec<Self> = (self.order < order && small).then(|| self.at_order(order)).into_iter().collect();
         if !self.settings.symbolic_remainders && cell::noise_fits(self.plan.system.states.len()) {
             let mut symbolic = self.clone();

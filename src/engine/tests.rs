@@ -3,9 +3,10 @@
 use super::cell::splittable;
 use super::lower::{relu, saturate};
 use super::partition::grid;
-use super::{MAX_RAISED_MONOMIALS, monomials, safe_windows};
+use super::{MAX_RAISED_MONOMIALS, safe_windows};
 use crate::check::bounds::decimal;
 use crate::check::model::{Bounds, Range, switch_pick};
+use crate::numeric::taylor::monomial_count;
 use crate::numeric::{Interval, TaylorModel};
 
 fn iv(lo: f64, hi: f64) -> Interval {
@@ -105,10 +106,11 @@ fn the_relu_relaxation_encloses_relu() {
 /// time are past the bound at order 5, 9 states are not.
 #[test]
 fn the_raised_order_is_a_rung_where_its_models_are_small() {
-    assert_eq!(monomials(13, 4), 2380);
-    assert_eq!(monomials(13, 5), 8568);
-    assert_eq!(monomials(7, 5), 792);
-    assert_eq!(monomials(3, 0), 1);
-    assert_eq!(monomials(usize::MAX, 5), u64::MAX / 5);
-    assert!(monomials(13, 5) > MAX_RAISED_MONOMIALS && monomials(10, 5) <= MAX_RAISED_MONOMIALS);
+    let count = |n: usize, k: u32| monomial_count(n, k, usize::MAX);
+    assert_eq!(count(13, 4), 2380);
+    assert_eq!(count(13, 5), 8568);
+    assert_eq!(count(7, 5), 792);
+    assert_eq!(count(3, 0), 1);
+    assert_eq!(monomial_count(13, 5, MAX_RAISED_MONOMIALS + 1), MAX_RAISED_MONOMIALS + 1);
+    assert!(count(13, 5) > MAX_RAISED_MONOMIALS && count(10, 5) <= MAX_RAISED_MONOMIALS);
 }

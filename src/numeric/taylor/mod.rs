@@ -30,7 +30,7 @@ mod univariate;
 pub use absorb::{Absorbed, absorb};
 pub use affine::{AffineRow, affine_image};
 pub use model::TaylorModel;
-pub use monomial::MAX_VARS;
+pub use monomial::{MAX_VARS, monomial_count};
 pub use polynomial::Polynomial;
 pub use rebox::{Rebox, rebox, rebox_noise};
 pub use shrink::shrink_wrap;

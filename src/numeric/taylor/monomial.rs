@@ -36,6 +36,19 @@ pub(crate) fn without(m: Mono, var: usize) -> Mono {
     m - (e << (8 * var)) - (e << DEGREE_SHIFT)
 }
 
+/// `binom(n + k, k)` (the number of monomials of degree `<= k` in `n` variables), or
+/// `cap` if that is smaller.
+pub fn monomial_count(n: usize, k: u32, cap: usize) -> usize {
+    let mut c: u128 = 1;
+    for i in 1..=k as u128 {
+        c = c * (n as u128 + i) / i;
+        if c >= cap as u128 {
+            return cap;
+        }
+    }
+    c as usize
+}
+
 /// `m z_var^e` (the exponent of `var` in `m` plus `e`).
 pub(crate) fn times_power(m: Mono, var: usize, e: u32) -> Mono {
     let e = e as u128;

@@ -22,19 +22,6 @@ fn slot(m: Mono, bits: u32) -> usize {
     (x.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
 }
 
-/// `binom(n + k, k)` (the number of monomials of degree `<= k` in `n` variables), or
-/// `cap` if that is smaller.
-fn monomial_count(n: usize, k: u32, cap: usize) -> usize {
-    let mut c: u128 = 1;
-    for i in 1..=k as u128 {
-        c = c * (n as u128 + i) / i;
-        if c >= cap as u128 {
-            return cap;
-        }
-    }
-    c as usize
-}
-
 impl TaylorModel {
     /// Models `f * g` for every `f` modelled by `self` and `g` by `other`: terms above
     /// the order and all rounding errors go into the remainder
@@ -73,7 +60,7 @@ impl TaylorModel {
         }
         // Products with the same monomial are summed in the order of (left, right) term
         // index.
-        let distinct = monomial_count(self.poly.nvars, order, products);
+        let distinct = super::monomial_count(self.poly.nvars, order, products);
         let mut terms: Vec<(Mono, f64)> = Vec::with_capacity(distinct);
         // The products' and sums' rounding errors, bounded a priori (the hot loop).
         let mut rounding = Accumulated::default();
